@@ -1,0 +1,1 @@
+"""uavcosim_fmus: the quadrotor components (pure physics/control core, pythonfmu shells, FMU build)."""

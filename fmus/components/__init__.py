@@ -1,0 +1,1 @@
+"""pythonfmu shells over uavcosim_fmus.core, one class per FMU."""

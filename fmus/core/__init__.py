@@ -1,0 +1,1 @@
+"""Pure-Python core of the paper's equations: no FMI here. SI units throughout."""

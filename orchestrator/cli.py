@@ -1,0 +1,47 @@
+"""The ``uavcosim`` command: a thin argparse front over the library.
+
+Each subcommand's work lives in its own module; this file only parses arguments, dispatches, and
+turns :class:`~uavcosim.errors.UavcosimError` into a message and an exit code (no traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module with `add_arguments(parser)` and `run(args) -> int`, one-line help)
+SUBCOMMANDS = {
+    "build": ("uavcosim.cmd_build", "build every component FMU from fmus/ (cached)"),
+    "run": ("uavcosim.cmd_run", "run a scenario (.toml) and write results, metrics and plots"),
+    "validate": ("uavcosim.cmd_validate", "check a scenario without instantiating any FMU"),
+    "info": ("uavcosim.cmd_info", "print an FMU's interface"),
+}
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="uavcosim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module_name, help_text) in SUBCOMMANDS.items():
+        module = importlib.import_module(module_name)
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .errors import UavcosimError
+
+    args = make_parser().parse_args(argv)
+    try:
+        return int(args._module.run(args) or 0)
+    except UavcosimError as exc:
+        print(f"uavcosim {args.command}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"uavcosim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""6-DOF quadrotor plant (the paper's Eqs 1-3 and 7) and its fixed-step integrator.
+
+State (12 floats, SI): x, y, z (m, inertial); vx, vy, vz (m/s, inertial); phi, theta, psi (rad,
+ZYX Euler); p, q, r (rad/s, body). Inputs held over a step: thrust u (N), applied torques
+tau (N.m), relative rotor speed Omega (rad/s).
+
+    eta1'' = -g e3 + (u/m) J1(eta2) e3 - (k_t/m) eta1'
+    eta2'  = J2(eta2) nu2
+    nu2'   = f(nu2) + g1 I_R + g2 k_r + h(t) delta + I_M^-1 tau
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import ceil, cos, sin
+
+from .attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
+from .rotations import check_not_singular
+
+STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlantParams:
+    """Physical parameters of the plant (SI units).
+
+    m [kg], g [m/s2], k_t [N.s/m], k_r [N.m.s], I_R [kg.m2], Ix/Iy/Iz [kg.m2],
+    delta [rad/s2] (disturbance amplitude), disturbance_weights [-], disturbance_frequency [rad/s].
+    """
+
+    m: float
+    g: float
+    k_t: float
+    k_r: float
+    I_R: float
+    Ix: float
+    Iy: float
+    Iz: float
+    delta: float
+    disturbance_weights: tuple = DISTURBANCE_WEIGHTS
+    disturbance_frequency: float = DISTURBANCE_FREQUENCY
+
+
+def state_derivative(state: tuple, t: float, thrust: float, tau: tuple, Omega: float, P: PlantParams) -> tuple:
+    """Time derivative of the 12-state (SI units per STATE_NAMES, per second).
+
+    Raises rotations.EulerSingularityError if theta is at +-pi/2.
+    """
+    _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = state
+    sf, cf = sin(phi), cos(phi)
+    st = sin(theta)
+    ct = check_not_singular(theta)
+    sp, cp = sin(psi), cos(psi)
+
+    a = thrust / P.m
+    kt = P.k_t / P.m
+    ax = a * (cf * st * cp + sf * sp) - kt * vx
+    ay = a * (cf * st * sp - sf * cp) - kt * vy
+    az = a * cf * ct - P.g - kt * vz
+
+    w = (sf * q + cf * r) / ct
+    dphi = p + st * w
+    dtheta = cf * q - sf * r
+    dpsi = w
+
+    Ix, Iy, Iz = P.Ix, P.Iy, P.Iz
+    hs = sin(P.disturbance_frequency * t) * P.delta
+    hw = P.disturbance_weights
+    IR_Omega = P.I_R * Omega
+    kr = P.k_r
+    dp = ((Iy - Iz) * q * r - IR_Omega * q - kr * p + tau[0]) / Ix + hw[0] * hs
+    dq = ((Iz - Ix) * p * r + IR_Omega * p - kr * q + tau[1]) / Iy + hw[1] * hs
+    dr = ((Ix - Iy) * p * q - kr * r + tau[2]) / Iz + hw[2] * hs
+    return (vx, vy, vz, ax, ay, az, dphi, dtheta, dpsi, dp, dq, dr)
+
+
+def rk4_step(state: tuple, t: float, h: float, thrust: float, tau: tuple, Omega: float, P: PlantParams) -> tuple:
+    """One classical Runge-Kutta (4th order) step of length h (s) with inputs held."""
+    k1 = state_derivative(state, t, thrust, tau, Omega, P)
+    s2 = tuple(s + 0.5 * h * k for s, k in zip(state, k1))
+    k2 = state_derivative(s2, t + 0.5 * h, thrust, tau, Omega, P)
+    s3 = tuple(s + 0.5 * h * k for s, k in zip(state, k2))
+    k3 = state_derivative(s3, t + 0.5 * h, thrust, tau, Omega, P)
+    s4 = tuple(s + h * k for s, k in zip(state, k3))
+    k4 = state_derivative(s4, t + h, thrust, tau, Omega, P)
+    h6 = h / 6.0
+    return tuple(s + h6 * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+
+
+def substeps(step: float, max_substep: float) -> int:
+    """Number of equal RK4 sub-steps so that none is longer than max_substep (both in s)."""
+    return max(1, ceil(step / max_substep - 1e-9))
+
+
+def integrate(state: tuple, t: float, step: float, max_substep: float, thrust: float, tau: tuple, Omega: float, P: PlantParams) -> tuple:
+    """Advance the state from t to t + step (s) with inputs held, by equal RK4 sub-steps <= max_substep."""
+    n = substeps(step, max_substep)
+    h = step / n
+    for i in range(n):
+        state = rk4_step(state, t + i * h, h, thrust, tau, Omega, P)
+    return state

@@ -1,0 +1,161 @@
+"""AttitudeCAS and AttitudeNAS FMUs: the angle-to-rate loop and the adaptive rate controllers.
+
+Both have exactly the same interface, so one replaces the other by changing only the FMU. Sampled:
+do_step(t, h) computes the torque from the inputs at t and the current estimates, outputs it (held
+over [t, t + h]) together with the estimates it used, then advances the estimates (and CAS's
+reference model) by forward Euler over h. The rate-loop gain used per step is chosen by
+alpha_discretisation (0: alpha as given; 1: alpha_d = (1 - exp(-alpha h))/h), see docs/model.md.
+"""
+from __future__ import annotations
+
+from math import isfinite
+
+from uavcosim_fmus.components.base import UavComponent
+from uavcosim_fmus.components.plant import declare_disturbance_shape
+from uavcosim_fmus.core import attitude_control as ac
+from uavcosim_fmus.core import params
+from uavcosim_fmus.core.attitude_model import disturbance_shape
+from uavcosim_fmus.core.rotations import check_not_singular
+
+INPUTS = (
+    ("phi_ref", "rad", "Desired roll angle"), ("theta_ref", "rad", "Desired pitch angle"), ("psi_ref", "rad", "Desired yaw angle"),
+    ("phi", "rad", "Measured roll angle"), ("theta", "rad", "Measured pitch angle"), ("psi", "rad", "Measured yaw angle"),
+    ("p", "rad/s", "Measured body roll rate"), ("q", "rad/s", "Measured body pitch rate"), ("r", "rad/s", "Measured body yaw rate"),
+    ("Omega", "rad/s", "Relative rotor speed (Eq 4)"),
+)
+INPUT_NAMES = tuple(n for n, _, _ in INPUTS)
+ESTIMATES = (("I_R", "kg.m2", "propeller inertia I_R"), ("k_r", "N.m.s", "rotational drag k_r"), ("delta", "rad/s2", "disturbance amplitude delta"))
+
+
+class AttitudeController(UavComponent):
+    """What CAS and NAS share: interface, angle-to-rate loop, known model, checks."""
+
+    scheme = ""
+    gain_names = ()  # (name, unit, description) of the three adaptation gains
+    gain_key = ""  # key of the gain triple in params/gains.toml
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        vehicle, gains = params.vehicle("paper"), params.gains("gs_5ms")
+        for axis in ("x", "y", "z"):
+            self.parameter(f"I{axis}", vehicle[f"I{axis}"], "kg.m2", f"Moment of inertia about body {axis} known to the controller")
+        declare_disturbance_shape(self)
+        self.parameter("K_eta", gains["K_eta"], "1/s", "Angle-to-rate gain: nu2d = J2^-1 K_eta (eta2d - eta2)", tunable=True)
+        self.parameter("alpha", gains["alpha"], "1/s", "Rate-tracking gain alpha (Theorems 1, 2)", tunable=True)
+        self.integer_parameter(
+            "alpha_discretisation", gains["alpha_discretisation"],
+            "How alpha becomes the per-step gain: 0 = alpha as given; 1 = alpha is a continuous rate, use (1 - exp(-alpha h))/h")
+        for (name, unit, text), value in zip(self.gain_names, gains[self.gain_key]):
+            self.parameter(name, value, unit, text, tunable=True)
+        for name, unit, text in ESTIMATES:
+            self.parameter(f"{name}_hat0", 0.0, unit, f"Initial estimate of the {text}")
+        for name, unit, text in INPUTS:
+            self.input(name, 0.0, unit, text)
+        for axis, about in zip("pqr", "xyz"):
+            self.output(f"tau_{axis}", 0.0, "N.m", f"Commanded torque about body {about}", depends_on=INPUT_NAMES)
+        for axis in "pqr":
+            self.output(f"{axis}_ref", 0.0, "rad/s", f"Desired body rate {axis} from the angle loop", depends_on=INPUT_NAMES)
+        for name, unit, text in ESTIMATES:
+            self.output(f"{name}_hat", 0.0, unit, f"Raw estimate of the {text}", depends_on=INPUT_NAMES)
+        for name, unit, text in ESTIMATES:
+            self.output(f"{name}_eff", 0.0, unit, f"Effective estimate of the {text} ({self.effective_text})", depends_on=INPUT_NAMES)
+        self._estimates = (0.0, 0.0, 0.0)
+        self._last_step = self.default_step
+
+    def check_parameters(self) -> None:
+        for name in ("Ix", "Iy", "Iz"):
+            value = getattr(self, name)
+            if not (isfinite(value) and value > 0.0):
+                self.fail(f"parameter {name} must be a finite number > 0, got {value!r}")
+        if self.alpha_discretisation not in (ac.ALPHA_AS_GIVEN, ac.ALPHA_ZOH_EXACT):
+            self.fail(f"parameter alpha_discretisation must be 0 or 1, got {self.alpha_discretisation!r}")
+        self.require_finite("K_eta", "alpha", "h_p", "h_q", "h_r", "h_omega",
+                            *(n for n, _, _ in self.gain_names), "I_R_hat0", "k_r_hat0", "delta_hat0")
+
+    def compute_outputs(self) -> None:
+        self._estimates = (self.I_R_hat0, self.k_r_hat0, self.delta_hat0)
+        self._reset_scheme_state()
+        self._control(self.start_time, self._last_step)
+
+    def step(self, t: float, h: float) -> None:
+        self._last_step = h
+        rates = self._control(t, h)
+        self._advance(h, rates)
+
+    def _control(self, t: float, T: float):
+        """Compute and publish the outputs at t; return what _advance needs."""
+        self.require_finite(*INPUT_NAMES)
+        try:
+            check_not_singular(self.theta)
+        except ValueError as exc:
+            self.fail(f"input theta: {exc}")
+        att = (self.phi, self.theta, self.psi)
+        nu2d = ac.angle_to_rate((self.phi_ref, self.theta_ref, self.psi_ref), att, self.K_eta)
+        self.p_ref, self.q_ref, self.r_ref = nu2d
+        h = disturbance_shape(t, (self.h_p, self.h_q, self.h_r), self.h_omega)
+        alpha = ac.effective_alpha(self.alpha, T, self.alpha_discretisation)
+        est = self._estimates
+        self.I_R_hat, self.k_r_hat, self.delta_hat = est
+        return self._scheme_control((self.p, self.q, self.r), nu2d, est, h, alpha)
+
+    def _publish_torque_and_effective(self, tau: tuple, eff: tuple) -> None:
+        self.tau_p, self.tau_q, self.tau_r = tau
+        self.I_R_eff, self.k_r_eff, self.delta_eff = eff
+
+    @property
+    def inertia(self) -> dict:
+        return {"Ix": self.Ix, "Iy": self.Iy, "Iz": self.Iz}
+
+
+class AttitudeCAS(AttitudeController):
+    description = "Classical adaptive attitude-rate controller (CAS, Theorem 1): certainty equivalence with a reference model"
+    scheme = "cas"
+    effective_text = "equal to the raw estimate for CAS"
+    gain_key = "cas_gamma"
+    gain_names = (
+        ("gamma1", "kg2.m4.s2", "Adaptation gain of I_R (Eq 28)"),
+        ("gamma2", "kg2.m4", "Adaptation gain of k_r (Eq 28)"),
+        ("gamma3", "1/s2", "Adaptation gain of delta (Eq 28)"),
+    )
+
+    def _reset_scheme_state(self) -> None:
+        self._model = (self.p, self.q, self.r)  # reference model starts at the measured rates (nu~ = 0)
+
+    def _scheme_control(self, nu2, nu2d, est, h, alpha):
+        inertia = self.inertia
+        tau = ac.cas_torque(nu2=nu2, nu2d=nu2d, estimates=est, Omega=self.Omega, h=h, alpha=alpha, **inertia)
+        self._publish_torque_and_effective(tau, est)
+        rates = ac.cas_estimate_rates(nu2=nu2, nu2_model=self._model, Omega=self.Omega, h=h,
+                                      gamma=(self.gamma1, self.gamma2, self.gamma3), **inertia)
+        return rates, nu2d, alpha
+
+    def _advance(self, T: float, control) -> None:
+        rates, nu2d, alpha = control
+        self._model = ac.reference_model_step(self._model, nu2d, alpha, T)
+        self._estimates = tuple(e + T * d for e, d in zip(self._estimates, rates))
+
+
+class AttitudeNAS(AttitudeController):
+    description = "New adaptive attitude-rate controller (NAS, Theorem 2): estimates converge through the rho functions"
+    scheme = "nas"
+    effective_text = "raw estimate minus rho, the quantity that converges to the true value"
+    gain_key = "nas_lambda"
+    gain_names = (
+        ("lambda1", "kg2.m4.s3", "Adaptation gain of I_R (Eq 35)"),
+        ("lambda2", "kg2.m4.s", "Adaptation gain of k_r (Eq 35)"),
+        ("lambda3", "1/s", "Adaptation gain of delta (Eq 35)"),
+    )
+
+    def _reset_scheme_state(self) -> None:
+        pass
+
+    def _scheme_control(self, nu2, nu2d, est, h, alpha):
+        inertia = self.inertia
+        lam = (self.lambda1, self.lambda2, self.lambda3)
+        rho = ac.nas_rho(nu2=nu2, Omega=self.Omega, h=h, lam=lam, **inertia)
+        tau = ac.nas_torque(nu2=nu2, nu2d=nu2d, estimates=est, rho=rho, Omega=self.Omega, h=h, alpha=alpha, **inertia)
+        self._publish_torque_and_effective(tau, (est[0] - rho[0], est[1] - rho[1], est[2] - rho[2]))
+        return ac.nas_estimate_rates(nu2=nu2, nu2d=nu2d, Omega=self.Omega, h=h, alpha=alpha, lam=lam, **inertia)
+
+    def _advance(self, T: float, rates) -> None:
+        self._estimates = tuple(e + T * d for e, d in zip(self._estimates, rates))

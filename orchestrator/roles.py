@@ -1,0 +1,415 @@
+"""Interface contracts ("roles") and checking an FMU against one before anything runs.
+
+A role (``plant``, ``trajectory``, ``position_controller``, ``attitude_controller``) is data in
+``roles/<role>.toml``: the variables a component in that position of the loop must offer, with
+causality and unit. Any FMU, ours or a third party's (e.g. a Simulink export), may play a role
+if its variables can be mapped onto the role's names.
+
+:func:`check_fmu_against_role` compares a model description (as read by
+``fmpy.read_model_description``) with a role and returns a list of :class:`Problem`. It does
+not load or instantiate the FMU. :func:`check_fmu` also looks inside the FMU archive for a
+binary for this platform. Nothing here imports ``uavcosim_fmus``.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import re
+import tomllib
+import zipfile
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterable, Literal, Mapping
+
+from .errors import InputError
+
+ROLES_DIR = Path(__file__).resolve().parent / "roles"
+
+Severity = Literal["error", "warning"]
+
+
+# ---------------------------------------------------------------------------------------------
+# roles
+
+
+@dataclass(frozen=True)
+class RoleVariable:
+    name: str
+    causality: Literal["input", "output"]
+    unit: str
+    description: str = ""
+    optional: bool = False
+
+
+@dataclass(frozen=True)
+class Role:
+    name: str
+    description: str
+    inputs: tuple[RoleVariable, ...]
+    outputs: tuple[RoleVariable, ...]
+
+    @property
+    def variables(self) -> tuple[RoleVariable, ...]:
+        return self.inputs + self.outputs
+
+    def variable(self, name: str) -> RoleVariable | None:
+        return next((v for v in self.variables if v.name == name), None)
+
+
+def available_roles() -> list[str]:
+    return sorted(p.stem for p in ROLES_DIR.glob("*.toml"))
+
+
+def _parse_role(name: str, data: dict, source: str) -> Role:
+    def variables(key: str, causality: str) -> tuple[RoleVariable, ...]:
+        table = data.get(key, {})
+        if not isinstance(table, dict):
+            raise InputError(f"{source}: [{key}] must be a table of variables")
+        out = []
+        for var, spec in table.items():
+            if not isinstance(spec, dict) or not isinstance(spec.get("unit"), str):
+                raise InputError(f"{source}: {key}.{var} must be a table with a string 'unit'")
+            out.append(RoleVariable(var, causality, spec["unit"], spec.get("description", ""),
+                                    bool(spec.get("optional", False))))
+        return tuple(out)
+
+    role = Role(data.get("role", name), data.get("description", ""), variables("inputs", "input"),
+                variables("outputs", "output"))
+    names = [v.name for v in role.variables]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise InputError(f"{source}: variables declared both as input and output: {', '.join(sorted(dup))}")
+    return role
+
+
+@lru_cache(maxsize=None)
+def load_role(name: str) -> Role:
+    """The role ``name`` from ``roles/<name>.toml``; :class:`InputError` if there is none."""
+    path = ROLES_DIR / f"{name}.toml"
+    if not re.fullmatch(r"[A-Za-z0-9_]+", name) or not path.is_file():
+        raise InputError(f"unknown role {name!r}; known roles: {', '.join(available_roles())}")
+    with path.open("rb") as f:
+        return _parse_role(name, tomllib.load(f), str(path))
+
+
+# ---------------------------------------------------------------------------------------------
+# units (FMI / Modelica unit syntax: "N.m", "m/s2", "kg.m2", "1/s", "m.s-2")
+
+_DIMS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _d(**exp) -> tuple[int, ...]:
+    return tuple(exp.get(k, 0) for k in _DIMS)
+
+
+# symbol -> (factor to SI, exponents of kg m s A K mol cd rad)
+_SYMBOLS: dict[str, tuple[float, tuple[int, ...]]] = {
+    "1": (1.0, _d()),
+    "kg": (1.0, _d(kg=1)), "g": (1e-3, _d(kg=1)),
+    "m": (1.0, _d(m=1)), "km": (1e3, _d(m=1)), "cm": (1e-2, _d(m=1)), "mm": (1e-3, _d(m=1)),
+    "s": (1.0, _d(s=1)), "ms": (1e-3, _d(s=1)), "min": (60.0, _d(s=1)), "h": (3600.0, _d(s=1)),
+    "A": (1.0, _d(A=1)), "K": (1.0, _d(K=1)), "mol": (1.0, _d(mol=1)), "cd": (1.0, _d(cd=1)),
+    "rad": (1.0, _d(rad=1)), "deg": (math.pi / 180.0, _d(rad=1)),
+    "rev": (2.0 * math.pi, _d(rad=1)), "rpm": (2.0 * math.pi / 60.0, _d(rad=1, s=-1)),
+    "Hz": (1.0, _d(s=-1)),
+    "N": (1.0, _d(kg=1, m=1, s=-2)), "J": (1.0, _d(kg=1, m=2, s=-2)), "W": (1.0, _d(kg=1, m=2, s=-3)),
+    "Pa": (1.0, _d(kg=1, m=-1, s=-2)), "V": (1.0, _d(kg=1, m=2, s=-3, A=-1)),
+}
+_FACTOR = re.compile(r"([A-Za-z]+|1)(-?\d+)?")
+
+
+def parse_unit(unit: str) -> tuple[float, tuple[int, ...]] | None:
+    """(factor to SI, base exponents) of a unit string, or None if not understood."""
+    parts = unit.strip().split("/")
+    if not unit.strip() or any(not p for p in parts):
+        return None
+    factor, dims = 1.0, [0] * len(_DIMS)
+    for k, part in enumerate(parts):
+        sign = 1 if k == 0 else -1
+        for tok in part.split("."):
+            mt = _FACTOR.fullmatch(tok)
+            if not mt or mt.group(1) not in _SYMBOLS:
+                return None
+            f, d = _SYMBOLS[mt.group(1)]
+            e = sign * int(mt.group(2) or 1)
+            factor *= f**e
+            dims = [a + b * e for a, b in zip(dims, d)]
+    return factor, tuple(dims)
+
+
+def _fmu_unit_base(model_description, unit: str) -> tuple[float, tuple[int, ...]] | None:
+    """Prefer the FMU's own UnitDefinitions/BaseUnit for its unit, else parse the name."""
+    for u in getattr(model_description, "unitDefinitions", None) or []:
+        if u.name == unit and u.baseUnit is not None:
+            b = u.baseUnit
+            if b.offset:
+                return None  # affine units (degC, ...) are never equivalent to a role unit
+            return float(b.factor), tuple(int(getattr(b, k)) for k in _DIMS)
+    return parse_unit(unit)
+
+
+def compare_units(have: str, want: str, model_description=None) -> str | None:
+    """None if ``have`` is ``want`` (or equivalent with factor 1); else a reason string."""
+    if have == want:
+        return None
+    a = _fmu_unit_base(model_description, have) if model_description is not None else parse_unit(have)
+    b = parse_unit(want)
+    if a is None or b is None:
+        return f"unit {have!r} is not {want!r} (cannot be compared)"
+    if a[1] != b[1]:
+        return f"unit {have!r} is not {want!r} (different dimension)"
+    if not math.isclose(a[0], b[0], rel_tol=1e-12):
+        return f"unit {have!r} is not {want!r} (a value in {have} is {a[0] / b[0]:.6g} {want})"
+    return None
+
+
+# ---------------------------------------------------------------------------------------------
+# problems
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One finding. ``kind`` is a stable code (``missing``, ``extra``, ``mapping``, ``causality``,
+    ``type``, ``unit``, ``no-unit``, ``step``, ``interface``, ``once-per-process``,
+    ``execution-tool``, ``binary``). ``variable`` is the role variable concerned, if any;
+    ``suggestion`` an FMU variable name that might be meant for it."""
+
+    severity: Severity
+    message: str
+    kind: str = ""
+    variable: str | None = None
+    fmu_variable: str | None = None
+    suggestion: str | None = None
+
+    def __str__(self) -> str:
+        return f"{self.severity}: [{self.kind}] {self.message}"
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"[^0-9a-z]", "", name.lower())
+
+
+def suggest_names(role_name: str, candidates: Iterable[str]) -> list[str]:
+    """FMU names that look like ``role_name``: equal ignoring case; else the last dotted part
+    equal ignoring case (``cmd.thrust`` for ``thrust``); else a close spelling. Indexed names
+    (``meas.att[1]``) are only offered on a close spelling, never by position."""
+    candidates = list(candidates)
+    low = role_name.lower()
+    tiers = [
+        [c for c in candidates if c.lower() == low],
+        [c for c in candidates if "[" not in c and "." in c and c.rsplit(".", 1)[1].lower() == low],
+    ]
+    for tier in tiers:
+        if tier:
+            return sorted(tier)
+    by_norm: dict[str, list[str]] = {}
+    for c in candidates:
+        by_norm.setdefault(_norm(c), []).append(c)
+    close = difflib.get_close_matches(_norm(role_name), list(by_norm), n=3, cutoff=0.8)
+    return sorted(c for n in close for c in by_norm[n])
+
+
+def _variable_unit(var) -> str | None:
+    if getattr(var, "unit", None):
+        return var.unit
+    dt = getattr(var, "declaredType", None)
+    return getattr(dt, "unit", None) or None
+
+
+def check_fmu_against_role(
+    model_description,
+    role: str | Role,
+    mapping: Mapping[str, str] | None = None,
+    units: Mapping[str, str] | None = None,
+    macro_step: float = 0.005,
+) -> list[Problem]:
+    """Compare ``model_description`` (fmpy ``ModelDescription``) with ``role``.
+
+    ``mapping``: role variable name -> FMU variable name (names not mapped are looked up as is).
+    ``units``: units for FMU variables that declare none, keyed by FMU or role name (as the
+    scenario's ``units`` table). ``macro_step``: the master's communication step in s.
+    """
+    role = load_role(role) if isinstance(role, str) else role
+    mapping = dict(mapping or {})
+    units = dict(units or {})
+    md = model_description
+    problems: list[Problem] = []
+
+    def add(sev: Severity, kind: str, msg: str, **kw):
+        problems.append(Problem(sev, msg, kind, **kw))
+
+    fmu_vars = {v.name: v for v in md.modelVariables}
+
+    # -- the mapping itself
+    for rname, fname in mapping.items():
+        if role.variable(rname) is None:
+            add("error", "mapping", f"--map {rname}={fname}: {rname!r} is not a variable of role {role.name!r}",
+                variable=rname, fmu_variable=fname)
+    targets: dict[str, list[str]] = {}
+    for rv in role.variables:
+        targets.setdefault(mapping.get(rv.name, rv.name), []).append(rv.name)
+
+    claimed: set[str] = set()  # FMU variables that some role variable resolves to
+    for rv in role.variables:
+        fname = mapping.get(rv.name, rv.name)
+        what = f"role {rv.causality} {rv.name!r} [{rv.unit}]"
+        var = fmu_vars.get(fname)
+        if var is None:
+            if rv.name in mapping:
+                add("error", "mapping", f"{what} is mapped to {fname!r}, which the FMU does not have",
+                    variable=rv.name, fmu_variable=fname)
+                continue
+            if rv.optional:
+                continue
+            free = [n for n, v in fmu_vars.items() if v.causality == rv.causality and n not in targets]
+            sugg = suggest_names(rv.name, free)
+            hint = (f"; did you mean {' or '.join(f'--map {rv.name}={s}' for s in sugg)}?" if sugg
+                    else f"; map it with --map {rv.name}=<FMU {rv.causality} name>")
+            add("error", "missing", f"{what}: the FMU has no variable {rv.name!r}{hint}",
+                variable=rv.name, suggestion=sugg[0] if len(sugg) == 1 else None)
+            continue
+        claimed.add(fname)
+        where = f"{what} (FMU variable {fname!r})" if fname != rv.name else what
+        if var.type not in ("Real", "Float64"):
+            add("error", "type", f"{where} has type {var.type}; expected Real", variable=rv.name, fmu_variable=fname)
+        if var.causality != rv.causality:
+            add("error", "causality", f"{where} has causality {var.causality!r}; expected {rv.causality!r}",
+                variable=rv.name, fmu_variable=fname)
+        if len(targets.get(fname, [])) > 1 and rv.name == targets[fname][0]:
+            sev: Severity = "error" if rv.causality == "input" else "warning"
+            add(sev, "mapping", f"FMU variable {fname!r} is used for several role variables: "
+                f"{', '.join(targets[fname])}", variable=rv.name, fmu_variable=fname)
+        declared = _variable_unit(var)
+        given = units.get(fname, units.get(rv.name))
+        if declared is None and given is None:
+            add("warning", "no-unit",
+                f"{where}: FMU declares no unit, so it cannot be checked against {rv.unit!r}; "
+                f"declare the unit it is in, in the scenario: units = {{ {_toml_key(fname)} = \"{rv.unit}\" }} "
+                f"(here: --unit {fname}={rv.unit})",
+                variable=rv.name, fmu_variable=fname)
+            continue
+        if declared is not None and given is not None and compare_units(declared, given, md):
+            add("error", "unit", f"{where}: the unit given for it, {given!r}, contradicts the FMU's {declared!r}",
+                variable=rv.name, fmu_variable=fname)
+            continue
+        reason = compare_units(declared, rv.unit, md) if declared is not None else compare_units(given, rv.unit)
+        if reason:
+            source = "FMU declares" if declared is not None else "given"
+            add("error", "unit", f"{where}: {source} {reason}", variable=rv.name, fmu_variable=fname)
+
+    # -- FMU interface variables the role does not know
+    for name, var in fmu_vars.items():
+        if name in claimed or var.causality not in ("input", "output"):
+            continue
+        if var.causality == "input":
+            msg = (f"FMU input {name!r} is not part of role {role.name!r}: it keeps its start value "
+                   f"unless the scenario connects or sets it")
+        else:
+            msg = f"FMU output {name!r} is not part of role {role.name!r} (it can still be recorded)"
+        add("warning", "extra", msg, fmu_variable=name)
+
+    problems.extend(_check_capabilities(md, macro_step))
+    return problems
+
+
+def _toml_key(name: str) -> str:
+    return name if re.fullmatch(r"[A-Za-z0-9_-]+", name) else f'"{name}"'
+
+
+def _check_capabilities(md, macro_step: float) -> list[Problem]:
+    problems: list[Problem] = []
+    cs = md.coSimulation
+    if cs is None:
+        return [Problem("error", "the FMU has no Co-Simulation interface (Model Exchange only); "
+                        "uavcosim runs FMI 2.0 Co-Simulation FMUs", "interface")]
+    if not str(md.fmiVersion).startswith("2."):
+        problems.append(Problem("error", f"fmiVersion {md.fmiVersion!r}: uavcosim runs FMI 2.0 FMUs", "interface"))
+
+    step = getattr(md.defaultExperiment, "stepSize", None) if md.defaultExperiment is not None else None
+    step = float(step) if step is not None else None
+    if not cs.canHandleVariableCommunicationStepSize:
+        if step is None:
+            problems.append(Problem("warning", "canHandleVariableCommunicationStepSize=false but no "
+                                    "DefaultExperiment stepSize: the fixed step it needs is unknown", "step"))
+        else:
+            n = step / macro_step
+            k = round(n)
+            if k >= 1 and abs(n - k) <= 1e-9 * max(1.0, n):
+                if k > 1:
+                    problems.append(Problem(
+                        "warning", f"fixed step {step:g} s = {k} x macro step {macro_step:g} s: runs multi-rate "
+                        f"(called every {k}th macro step); give the component step = {step:g} "
+                        f"(or use_default_step = true) in the scenario", "step"))
+            else:
+                problems.append(Problem(
+                    "error", f"fixed step {step:g} s (canHandleVariableCommunicationStepSize=false) is "
+                    f"neither the macro step {macro_step:g} s nor an integer multiple of it", "step"))
+    if cs.canBeInstantiatedOnlyOncePerProcess:
+        problems.append(Problem("warning", "canBeInstantiatedOnlyOncePerProcess=true: two instances of this "
+                                "FMU cannot run in one process (one per scenario, or separate runs)",
+                                "once-per-process"))
+    if cs.needsExecutionTool:
+        problems.append(Problem("warning", "needsExecutionTool=true: the FMU needs its authoring tool "
+                                "installed (and possibly licensed) on this machine; uavcosim cannot check that",
+                                "execution-tool"))
+    return problems
+
+
+# ---------------------------------------------------------------------------------------------
+# the FMU file
+
+
+def _listing(path: Path) -> list[str]:
+    if path.is_dir():
+        return [p.relative_to(path).as_posix() for p in path.rglob("*") if p.is_file()]
+    with zipfile.ZipFile(path) as zf:
+        return zf.namelist()
+
+
+def check_fmu_files(path: str | os.PathLike, model_description) -> list[Problem]:
+    """A binary for this platform (or C sources to build one) is in the FMU."""
+    import fmpy
+
+    path = Path(path)
+    cs = model_description.coSimulation
+    if cs is None:
+        return []
+    names = _listing(path)
+    want = f"binaries/{fmpy.platform}/{cs.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    if want in names:
+        return []
+    sources = [f for bc in getattr(model_description, "buildConfigurations", []) or []
+               for sfs in bc.sourceFileSets for f in sfs.sourceFiles]
+    if sources and all(f"sources/{f}" in names for f in sources):
+        return [Problem("warning", f"no {fmpy.platform} binary ({want}); the FMU ships C sources, "
+                        f"compile them first (e.g. fmpy.util.compile_platform_binary)", "binary")]
+    plats = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+    return [Problem("error", f"no binary for this platform: {want} is missing "
+                    f"(binaries for: {', '.join(plats) or 'none'}; no C sources)", "binary")]
+
+
+def check_fmu(
+    path: str | os.PathLike,
+    role: str | Role,
+    mapping: Mapping[str, str] | None = None,
+    units: Mapping[str, str] | None = None,
+    macro_step: float = 0.005,
+) -> list[Problem]:
+    """:func:`check_fmu_against_role` plus :func:`check_fmu_files` for the FMU at ``path``."""
+    md = read_model_description_checked(path)
+    return check_fmu_against_role(md, role, mapping, units, macro_step) + check_fmu_files(path, md)
+
+
+def read_model_description_checked(path: str | os.PathLike):
+    """fmpy.read_model_description, with unreadable files turned into :class:`InputError`."""
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such file")
+    try:
+        return read_model_description(str(path))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds; all mean "not a usable FMU"
+        raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from exc

@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     "run": ("uavcosim.cmd_run", "run a scenario (.toml) and write results, metrics and plots"),
     "validate": ("uavcosim.cmd_validate", "check a scenario without instantiating any FMU"),
     "info": ("uavcosim.cmd_info", "print an FMU's interface"),
+    "check": ("uavcosim.cmd_check", "check an FMU against a role's interface contract before running it"),
 }
 
 

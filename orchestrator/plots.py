@@ -1,0 +1,41 @@
+"""PNG figures from recorded results (matplotlib, Agg backend): one file per [[plots]] entry."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+
+def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "") -> list[Path]:
+    """Write one PNG per PlotSpec into ``out_dir``; returns the files written."""
+    if not plots:
+        return []
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    written: list[Path] = []
+    for p in plots:
+        n = len(p.panels)
+        fig, axes = plt.subplots(n, 1, figsize=(9, 2.4 * n + 0.8), sharex=True, squeeze=False)
+        m = np.ones(t.shape, dtype=bool)
+        if p.window:
+            m = (t >= p.window[0]) & (t <= p.window[1])
+        for ax, panel in zip(axes[:, 0], p.panels):
+            for var in panel:
+                ax.plot(t[m], get(var)[m], label=var, linewidth=1.2)
+                if var in p.true_values:
+                    ax.axhline(p.true_values[var], linestyle="--", color="k", linewidth=0.9, label=f"{var} (true)")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="best", fontsize=8)
+        axes[-1, 0].set_xlabel("time [s]")
+        fig.suptitle(p.title + title_suffix)
+        fig.tight_layout()
+        path = out_dir / p.file
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written

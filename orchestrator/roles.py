@@ -285,9 +285,8 @@ def check_fmu_against_role(
         given = units.get(fname, units.get(rv.name))
         if declared is None and given is None:
             add("warning", "no-unit",
-                f"{where}: FMU declares no unit, so it cannot be checked against {rv.unit!r}; "
-                f"declare the unit it is in, in the scenario: units = {{ {_toml_key(fname)} = \"{rv.unit}\" }} "
-                f"(here: --unit {fname}={rv.unit})",
+                f"{where}: FMU declares no unit; if it is {rv.unit}, declare it in the scenario: "
+                f"units = {{ {_toml_key(fname)} = \"{rv.unit}\" }} (or --unit {fname}={rv.unit})",
                 variable=rv.name, fmu_variable=fname)
             continue
         if declared is not None and given is not None and compare_units(declared, given, md):

@@ -167,7 +167,8 @@ class UavComponent(Fmi2Slave):
         self._by_name: dict[str, VariableInfo] = {}
         self._real_names: dict[int, str] = {}
         self._int_names: dict[int, str] = {}
-        self._fixed_vrs: set[int] = set()
+        self._real_settable: dict[int, str] = self._real_names  # until initialisation ends
+        self._int_settable: dict[int, str] = self._int_names
         self._initialized = False
         self._failure: Optional[str] = None
         self.start_time = 0.0  # set by fmi2SetupExperiment
@@ -243,8 +244,6 @@ class UavComponent(Fmi2Slave):
         self._decls.append(info)
         self._by_name[name] = info
         (self._real_names if type_ == "Real" else self._int_names)[vr] = name
-        if variability == "fixed":
-            self._fixed_vrs.add(vr)
 
     # ------------------------------------------------------------------ enumeration
     def variables(self) -> list[VariableInfo]:
@@ -306,6 +305,9 @@ class UavComponent(Fmi2Slave):
                 _compensate_wrapper_release(self)
             raise InitializationFailed(message) from None
         self._initialized = True
+        fixed = {v.value_reference for v in self._decls if v.variability == "fixed"}
+        self._real_settable = {vr: n for vr, n in self._real_names.items() if vr not in fixed}
+        self._int_settable = {vr: n for vr, n in self._int_names.items() if vr not in fixed}
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._failure is not None:
@@ -319,45 +321,46 @@ class UavComponent(Fmi2Slave):
             return False
         return True
 
-    # Faster than pythonfmu's generic versions (no per-value isinstance/lambda); same behaviour
-    # for valid references. An invalid reference is logged and raised (-> fmi2Fatal).
+    # Faster than pythonfmu's generic versions (no per-value isinstance/lambda/getattr): every
+    # variable is a plain instance attribute (_declare refuses names the class already defines),
+    # so the instance __dict__ is accessed directly. Values are returned as stored; the wrapper
+    # converts with PyFloat_AsDouble. An invalid reference is logged and raised (-> fmi2Fatal);
+    # setting a fixed parameter after initialisation is logged and marks the instance failed.
     def get_real(self, vrs):
+        d = self.__dict__
         names = self._real_names
         try:
-            return [float(getattr(self, names[vr])) for vr in vrs]
+            return [d[names[vr]] for vr in vrs]
         except KeyError as exc:
             self._bad_reference("get_real", "Real", exc)
 
     def set_real(self, vrs, values):
-        names = self._real_names
-        fixed = self._fixed_vrs
+        d = self.__dict__
+        names = self._real_settable
         for vr, value in zip(vrs, values):
-            if vr in fixed and self._initialized:
-                self._reject_fixed(vr, value)
-                continue
-            try:
-                setattr(self, names[vr], value)
-            except KeyError as exc:
-                self._bad_reference("set_real", "Real", exc)
+            name = names.get(vr)
+            if name is None:
+                self._refuse_set("set_real", "Real", vr, value)
+            else:
+                d[name] = value
 
     def get_integer(self, vrs):
+        d = self.__dict__
         names = self._int_names
         try:
-            return [int(getattr(self, names[vr])) for vr in vrs]
+            return [int(d[names[vr]]) for vr in vrs]
         except KeyError as exc:
             self._bad_reference("get_integer", "Integer", exc)
 
     def set_integer(self, vrs, values):
-        names = self._int_names
-        fixed = self._fixed_vrs
+        d = self.__dict__
+        names = self._int_settable
         for vr, value in zip(vrs, values):
-            if vr in fixed and self._initialized:
-                self._reject_fixed(vr, value)
-                continue
-            try:
-                setattr(self, names[vr], int(value))
-            except KeyError as exc:
-                self._bad_reference("set_integer", "Integer", exc)
+            name = names.get(vr)
+            if name is None:
+                self._refuse_set("set_integer", "Integer", vr, value)
+            else:
+                d[name] = int(value)
 
     # ------------------------------------------------------------------ failure reporting
     def _where(self, time: Optional[float]) -> str:
@@ -384,8 +387,10 @@ class UavComponent(Fmi2Slave):
             self.log(tb, Fmi2Status.ok, "logDebug")
         return message
 
-    def _reject_fixed(self, vr: int, value: Any) -> None:
-        name = self._real_names.get(vr) or self._int_names.get(vr)
+    def _refuse_set(self, function: str, type_: str, vr: int, value: Any) -> None:
+        name = (self._real_names if type_ == "Real" else self._int_names).get(vr)
+        if name is None:
+            self._bad_reference(function, type_, KeyError(vr))
         message = (f"{type(self).__name__} instance {self.instance_name!r}: parameter {name!r} has "
                    f"variability 'fixed' and cannot be set after initialisation (got {value!r}); "
                    f"the instance is marked failed")
@@ -433,7 +438,12 @@ class UavComponent(Fmi2Slave):
         for info, sv in zip(self._decls, scalar_vars):
             assert sv.get("name") == info.name
             if info.type == "Real":
-                sv.find("Real").set("unit", info.unit)
+                real = sv.find("Real")
+                real.set("unit", info.unit)
+                if real.get("start") is not None:
+                    # pythonfmu writes "%.16g", which does not round-trip about a quarter of all
+                    # doubles (9.8 -> "9.800000000000001"); repr() is the shortest exact form.
+                    real.set("start", repr(float(info.start)))
 
         # ModelStructure: Outputs and InitialUnknowns with dependencies (indices are 1-based).
         index = {v.name: v.value_reference + 1 for v in self._decls}

@@ -267,6 +267,12 @@ class UavComponent(Fmi2Slave):
         if not any(v.causality == "output" for v in self._decls):
             self.fail(f"{cls}: declares no outputs")
 
+    @property
+    def failure(self) -> Optional[str]:
+        """Why this instance failed (the logged message), or None. Handy in component tests:
+        do_step returns False instead of raising."""
+        return self._failure
+
     # ------------------------------------------------------------------ helpers for components
     def fail(self, message: str) -> None:
         """Abort the current step / initialisation with ``message`` (raises ComponentError)."""
@@ -330,9 +336,11 @@ class UavComponent(Fmi2Slave):
         d = self.__dict__
         names = self._real_names
         try:
-            return [d[names[vr]] for vr in vrs]
+            return [float(d[names[vr]]) for vr in vrs]
         except KeyError as exc:
             self._bad_reference("get_real", "Real", exc)
+        except (TypeError, ValueError):
+            return self._get_bad_values(vrs, names, float, math.nan)
 
     def set_real(self, vrs, values):
         d = self.__dict__
@@ -351,6 +359,8 @@ class UavComponent(Fmi2Slave):
             return [int(d[names[vr]]) for vr in vrs]
         except KeyError as exc:
             self._bad_reference("get_integer", "Integer", exc)
+        except (TypeError, ValueError, OverflowError):
+            return self._get_bad_values(vrs, names, int, 0)
 
     def set_integer(self, vrs, values):
         d = self.__dict__
@@ -386,6 +396,24 @@ class UavComponent(Fmi2Slave):
             tb = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
             self.log(tb, Fmi2Status.ok, "logDebug")
         return message
+
+    def _get_bad_values(self, vrs, names, convert, substitute):
+        """A variable holds something that is not a number: fail the instance, never raise."""
+        d = self.__dict__
+        values = []
+        for vr in vrs:
+            try:
+                values.append(convert(d[names[vr]]))
+            except (TypeError, ValueError, OverflowError):
+                value = d[names[vr]]
+                message = (f"{type(self).__name__} instance {self.instance_name!r}: variable "
+                           f"{names[vr]!r} holds {value!r} ({type(value).__name__}), not a number; "
+                           f"returned {substitute!r} and marked the instance failed")
+                if self._failure is None:
+                    self._failure = message
+                self._log_error(message)
+                values.append(substitute)
+        return values
 
     def _refuse_set(self, function: str, type_: str, vr: int, value: Any) -> None:
         name = (self._real_names if type_ == "Real" else self._int_names).get(vr)

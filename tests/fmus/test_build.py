@@ -349,3 +349,16 @@ def test_checked_in_interface_document_is_current(built_fmus):
     assert doc.exists(), "run: python -m uavcosim_fmus.build --write-docs docs/interfaces.md"
     assert doc.read_text() == expected, (
         "docs/interfaces.md is out of date; run: python -m uavcosim_fmus.build --write-docs docs/interfaces.md")
+
+
+def test_non_numeric_output_fails_the_instance_without_raising():
+    from uavcosim_test_toy import ToyGain
+
+    toy = ToyGain(instance_name="t")
+    toy.exit_initialization_mode()
+    vr = {v.name: v.value_reference for v in toy.variables()}
+    toy.y = None
+    values = toy.get_real([vr["count"], vr["y"]])
+    assert values[0] == 0.0 and values[1] != values[1]  # NaN for the broken one
+    assert toy.do_step(0.0, 0.005) is False
+    assert "'y' holds None" in toy.log_queue[-1].msg or "'y' holds None" in toy.log_queue[-2].msg

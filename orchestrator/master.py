@@ -68,10 +68,10 @@ def _reachable(start: str, target: str, edges: list[Edge]) -> bool:
     return False
 
 
-def toposort(names: list[str], hard: list[Edge], soft: list[Edge]) -> tuple[list[str], list[Edge]]:
+def toposort(names: list[str], hard: list[Edge], soft: list[Edge], late: set[str] | None = None) -> tuple[list[str], list[Edge]]:
     """Order ``names`` so that every edge's ``before`` precedes its ``after``.
 
-    Ties are broken by the order of ``names``. A cycle is broken by dropping a soft edge first
+    Ties are broken by the order of ``names``, except that nodes in ``late`` go after the others. A cycle is broken by dropping a soft edge first
     (the lowest connection index on a cycle), else a hard one; the dropped hard edges are returned.
     """
     remaining = list(names)
@@ -85,6 +85,8 @@ def toposort(names: list[str], hard: list[Edge], soft: list[Edge]) -> tuple[list
         for e, _ in live:
             indeg[e.after] += 1
         free = [n for n in remaining if indeg[n] == 0]
+        if late and free:
+            free = [n for n in free if n not in late] or free
         if free:
             n = free[0]
             order.append(n)
@@ -112,7 +114,9 @@ def stepping_order(names: list[str], conns: list[tuple[str, str, bool, str, int]
         pos = {n: i for i, n in enumerate(order)}
         delayed = [e for e in hard if pos[e.before] > pos[e.after]]
     else:
-        order, delayed = toposort(names, hard, soft)
+        # non-feedthrough components step after the feedthrough ones when free to (nobody needs their new value)
+        late = {p for p, c, ft, lab, i in conns if not ft} - {p for p, c, ft, lab, i in conns if ft}
+        order, delayed = toposort(names, hard, soft, late)
     delayed += [Edge(p, c, lab, i) for p, c, ft, lab, i in conns if ft and p == c]
     return order, sorted(delayed, key=lambda e: e.index)
 
@@ -185,7 +189,7 @@ class Master:
         profile: bool = False,
         progress: Callable[[int, int], None] | None = None,
         warn: Callable[[str], None] | None = None,
-        logging_on: bool = False,
+        logging_on: bool = True,
     ):
         self.system = system
         self.sc = system.scenario
@@ -284,7 +288,7 @@ class Master:
                 bad = None
                 if not (np.abs(row[1:]) <= bound).all():
                     j = int(np.argmax(~(np.abs(row[1:]) <= bound))) + 1
-                    bad = f"'{columns[j]}' = {row[j]!r} at t = {t:.9g} s (bound {bound:g})"
+                    bad = f"'{columns[j]}' = {float(row[j])!r} at t = {t:.9g} s (bound {bound:g})"
                 if nb == self.FLUSH_ROWS or final or bad:
                     flush()
                 return bad

@@ -356,7 +356,10 @@ class Instance:
 
     LOG_KEEP = 20
 
-    def __init__(self, cm: ComponentModel, unzip_root: Path | None = None, logging_on: bool = False):
+    # categories asked for with fmi2SetDebugLogging when the FMU declares them (problems, not chatter)
+    PROBLEM_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
+
+    def __init__(self, cm: ComponentModel, unzip_root: Path | None = None, logging_on: bool = True):
         from fmpy import extract
         from fmpy.fmi2 import (
             FMU2Slave,
@@ -407,6 +410,10 @@ class Instance:
         self.t = math.nan
         self.phase = "instantiate"
         self.call("instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=logging_on))
+        declared = [c.name for c in (cm.md.logCategories or [])]
+        wanted = [c for c in self.PROBLEM_CATEGORIES if c in declared]
+        if logging_on and wanted:
+            self.call("fmi2SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
         # raw entry points (status returned, not raised) for the hot loop
         f = self.fmu._functions
         self.c = self.fmu.component

@@ -1,0 +1,33 @@
+"""Session fixtures for the orchestrator tests: small pythonfmu FMUs built once into a tmp dir."""
+from __future__ import annotations
+
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+import fmu_tools  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def tfmus(tmp_path_factory) -> dict[str, Path]:
+    """name -> path of the test FMUs (Source, Copy, CopyNm, CopyN, Integrator, FixedStep)."""
+    return fmu_tools.build_all(tmp_path_factory.mktemp("test_fmus"))
+
+
+@pytest.fixture
+def write_scenario(tmp_path, tfmus):
+    """write_scenario(text, name="s.toml") -> path; `{Source}` etc. in the text become FMU paths."""
+
+    def _write(text: str, name: str = "s.toml") -> Path:
+        body = textwrap.dedent(text)
+        for k, v in tfmus.items():
+            body = body.replace("{" + k + "}", str(v))
+        p = tmp_path / name
+        p.write_text(body, encoding="utf-8")
+        return p
+
+    return _write

@@ -1,0 +1,64 @@
+"""The run and info commands end to end (in-process, through uavcosim.cli.main)."""
+import json
+import subprocess
+import sys
+
+from uavcosim.cli import main
+
+SCEN = """
+connections = ["s.y -> a.u"]
+[simulation]
+stop_time = 0.05
+step = 0.01
+[components.s]
+fmu = "{Source}"
+[components.a]
+fmu = "{Copy}"
+"""
+
+
+def test_run_writes_results_and_summary(write_scenario, tmp_path, capsys):
+    p = write_scenario(SCEN)
+    out = tmp_path / "out"
+    rc = main(["run", str(p), "--out", str(out), "--set", "a.gain=4", "--stop-time", "0.03"])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "status     complete" in text and "realtime factor" in text
+    lines = (out / "results.csv").read_text().splitlines()
+    assert len(lines) == 1 + 4
+    assert lines[2].split(",")[lines[0].split(",").index("a.y")] == "4.0"
+    assert json.loads((out / "metrics.json").read_text())["status"] == "complete"
+
+
+def test_run_default_out_dir(write_scenario, tmp_path, monkeypatch, capsys):
+    p = write_scenario(SCEN, "mystem.toml")
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(p), "--quiet"]) == 0
+    assert (tmp_path / "results" / "mystem" / "results.csv").exists()
+    assert capsys.readouterr().out == ""
+
+
+def test_failed_run_exits_nonzero_without_traceback(write_scenario, tmp_path):
+    p = write_scenario(SCEN.replace('fmu = "{Copy}"', 'fmu = "{Copy}"\nparameters = { fail_at = 0.02 }'))
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "uavcosim.cli", "run", str(p), "--out", str(out), "--quiet"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1
+    assert "Traceback" not in r.stderr
+    assert "component 'a'" in r.stderr and "t = 0.02" in r.stderr and "deliberate failure at t=0.02" in r.stderr
+    assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
+    assert len((out / "results.csv").read_text().splitlines()) == 1 + 2
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    p = tmp_path / "x.toml"
+    p.write_text("[simulation]\nstop_time = 1\n[components.a]\nfmu = 'a.fmu'\n")
+    assert main(["run", str(p), "--out", str(tmp_path / "o")]) == 2
+    assert "a.fmu: FMU file does not exist" in capsys.readouterr().err
+
+
+def test_info_prints_interface(tfmus, capsys):
+    assert main(["info", str(tfmus["FixedStep"])]) == 0
+    out = capsys.readouterr().out
+    assert "canHandleVariableCommunicationStepSize=false" in out and "stepSize=0.01" in out
+    assert "u " in out and "input" in out and "feedthrough  yes" in out

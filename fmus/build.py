@@ -336,7 +336,9 @@ def _describe_build_exception(exc: Exception, job: dict) -> str:
         return str(exc)
     if isinstance(exc, ImportError):
         return f"cannot import {job['class_path']}: {type(exc).__name__}: {exc}"
-    frames = __import__("traceback").extract_tb(exc.__traceback__)
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
     where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno})" if frames else ""
     return f"building {job['class_path']} failed: {type(exc).__name__}: {exc}{where}"
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -362,3 +361,25 @@ def test_non_numeric_output_fails_the_instance_without_raising():
     assert values[0] == 0.0 and values[1] != values[1]  # NaN for the broken one
     assert toy.do_step(0.0, 0.005) is False
     assert "'y' holds None" in toy.log_queue[-1].msg or "'y' holds None" in toy.log_queue[-2].msg
+
+
+def test_real_fmus_instantiate_and_step_from_their_own_bundle(built_fmus):
+    """In a fresh interpreter (this one already imported uavcosim_fmus from the source tree),
+    every component FMU loads its bundled package, initialises with its defaults and steps."""
+    code = textwrap.dedent(f"""
+        import sys, fmpy
+        from fmpy.fmi2 import FMU2Slave
+        for name, path in {json.dumps({k: str(v) for k, v in built_fmus.items()})}.items():
+            md = fmpy.read_model_description(path)
+            s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path), modelIdentifier=name, instanceName=name)
+            s.instantiate(loggingOn=True); s.setupExperiment(startTime=0); s.enterInitializationMode()
+            s.exitInitializationMode()
+            for k in range(3):
+                s.doStep(k * 0.005, 0.005)
+            s.terminate(); s.freeInstance()
+        print(sys.modules["uavcosim_fmus"].__file__)
+    """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    assert "/resources/uavcosim_fmus/__init__.py" in proc.stdout

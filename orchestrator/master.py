@@ -179,7 +179,8 @@ class _Comp:
 class Master:
     """Runs a :class:`~uavcosim.system.System` (a scenario checked against its FMUs)."""
 
-    FLUSH_ROWS = 500
+    FLUSH_ROWS = 500  # rows per write to results.csv
+    CHECK_ROWS = 25  # rows per divergence check (a multiple divides FLUSH_ROWS)
 
     def __init__(
         self,
@@ -264,54 +265,65 @@ class Master:
             self._initialise(insts, comps, sig, t0, tf)
 
             ncol = len(columns)
+            nrec = len(rec_idx)
             rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
-            batch = np.empty((self.FLUSH_ROWS, ncol))
-            nb = 0
+            FL, CH = self.FLUSH_ROWS, self.CHECK_ROWS
+            batch = np.empty((FL, ncol))
+            rows = [batch[i, 1:1 + nrec] for i in range(FL)]  # preallocated row views
+            tcol = batch[:, 0]
             bound = sc.divergence_bound
-            order = [comps[n] for n in self.order]
-            nonft = [c for c in comps.values() if not c.ft]
-            jacobi = sc.coupling == "jacobi"
-            profile = self.profile
-            progress = self.progress
-            prog_every = max(1, N // 200)
-            pc = _time.perf_counter
-            loop_t0 = pc()
+            st = {"nb": 0, "checked": 0}
 
-            def record(k: int, t: float, final: bool = False) -> str | None:
-                nonlocal nb
-                row = batch[nb]
-                row[0] = t
-                row[1:1 + len(rec_idx)] = sig[rec_idx]
-                for j, (inst, v) in slow_rec:
-                    row[j] = float(inst.get_value(v))
-                nb += 1
-                bad = None
-                if not (np.abs(row[1:]) <= bound).all():
-                    j = int(np.argmax(~(np.abs(row[1:]) <= bound))) + 1
-                    bad = f"'{columns[j]}' = {float(row[j])!r} at t = {t:.9g} s (bound {bound:g})"
-                if nb == self.FLUSH_ROWS or final or bad:
-                    flush()
-                return bad
+            def check() -> str | None:
+                """Divergence check of the unchecked rows; on a hit, drop the rows after it."""
+                nb, lo = st["nb"], st["checked"]
+                st["checked"] = nb
+                if nb <= lo:
+                    return None
+                blk = batch[lo:nb, 1:]
+                ok = np.abs(blk) <= bound  # False for nan too
+                if ok.all():
+                    return None
+                i, j = np.argwhere(~ok)[0]
+                st["nb"] = st["checked"] = lo + int(i) + 1
+                tb = float(tcol[lo + i])
+                self._bad_t = tb
+                return f"'{columns[j + 1]}' = {float(blk[i, j])!r} at t = {tb:.9g} s (bound {bound:g})"
 
             def flush() -> None:
-                nonlocal nb
+                nb = st["nb"]
                 if nb:
                     blk = batch[:nb].copy()
                     blocks.append(blk)
                     if writer is not None:
                         writer.write_block(blk)
-                    nb = 0
+                st["nb"] = st["checked"] = 0
 
-            self._flush = flush
-            k = 0
+            def check_and_flush() -> str | None:
+                bad = check()
+                flush()
+                return bad
+
+            self._check_and_flush = check_and_flush
+            order = [comps[n] for n in self.order]
+            commits = [(cp.ratio, cp.out_lo, cp.out_hi, cp.next_lo, cp.next_hi) for cp in comps.values() if not cp.ft]
+            jacobi = sc.coupling == "jacobi"
+            profile = self.profile
+            progress = self.progress
+            prog_every = max(1, N // 200)
+            take = np.take
+            pc = _time.perf_counter
+            loop_t0 = pc()
+            nb = 0
+            bad = None
             for k in range(N):
                 t = t0 + k * h
                 if jacobi:
                     for cp in order:
-                        if k % cp.ratio == 0 and cp.n_in:
+                        if cp.n_in and k % cp.ratio == 0:
                             self._transfer(cp, sig, k, t)
                 for cp in order:
-                    if k % cp.ratio:
+                    if cp.ratio > 1 and k % cp.ratio:
                         continue
                     if profile:
                         self._step_profiled(cp, sig, k, t, not jacobi)
@@ -319,52 +331,68 @@ class Master:
                     if cp.n_in:
                         if not jacobi:
                             sig[cp.in_dst] = sig[cp.in_src]
-                            for j, s, chain in cp.faulted:
-                                sig[j] = chain.apply(k, t, sig[s])
-                        st = cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf)
-                        if st > 1:
-                            raise cp.inst.fail("fmi2SetReal (inputs)", st, t)
-                    st = cp.do_step(cp.c, t, cp.H, 1)
-                    if st > 1:
-                        raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", st, t)
+                            for j, src, apply in cp.faulted:
+                                sig[j] = apply(k, t, sig.item(src))
+                        if cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf) > 1:
+                            raise cp.inst.fail("fmi2SetReal (inputs)", cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf), t)
+                    code = cp.do_step(cp.c, t, cp.H, 1)
+                    if code > 1:
+                        raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", code, t)
                     if cp.n_out:
-                        st = cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf)
-                        if st > 1:
-                            raise cp.inst.fail("fmi2GetReal (outputs)", st, t + cp.H)
+                        code = cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf)
+                        if code > 1:
+                            raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
                     if cp.n_extra:
-                        st = cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf)
-                        if st > 1:
-                            raise cp.inst.fail("fmi2GetReal (recorded variables)", st, t + cp.H)
+                        code = cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf)
+                        if code > 1:
+                            raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
                 if k % rec_every == 0:
-                    bad = record(k, t)
-                    if bad:
-                        k_done = k
-                        status, message = "diverged", f"diverged: {bad}"
-                        break
-                for cp in nonft:
-                    if (k + 1) % cp.ratio == 0:
-                        sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
+                    nb = st["nb"]
+                    tcol[nb] = t
+                    take(sig, rec_idx, out=rows[nb])
+                    for j, (inst, v) in slow_rec:
+                        batch[nb, j] = float(inst.get_value(v))
+                    nb += 1
+                    st["nb"] = nb
+                    if nb - st["checked"] >= CH:
+                        bad = check()
+                        if bad:
+                            break
+                        if nb == FL:
+                            flush()
+                for ratio, lo, hi, nlo, nhi in commits:
+                    if ratio == 1 or (k + 1) % ratio == 0:
+                        sig[lo:hi] = sig[nlo:nhi]
                 k_done = k + 1
                 if progress is not None and k % prog_every == 0:
                     progress(k, N)
             loop_time = pc() - loop_t0
-            if status == "complete":
-                bad = record(N, tf, final=True)
-                if bad:
-                    status, message = "diverged", f"diverged: {bad}"
+            if bad is None:
+                # final row at t_stop
+                nb = st["nb"]
+                tcol[nb] = tf
+                take(sig, rec_idx, out=rows[nb])
+                for j, (inst, v) in slow_rec:
+                    batch[nb, j] = float(inst.get_value(v))
+                st["nb"] = nb + 1
+                bad = check_and_flush()
                 if progress is not None:
                     progress(N, N)
             else:
                 flush()
+            if bad:
+                status, message = "diverged", f"diverged: {bad}"
+                k_done = int(round((self._bad_t - t0) / h))
             if profile:
                 prof = self._profile_report(comps, loop_time, k_done)
-            for inst in insts.values():
-                inst.phase = "terminate"
         except RunError as exc:
             status, message = "failed", str(exc)
             try:
-                self._flush()
-            except Exception:
+                bad = self._check_and_flush()
+                if bad:  # the values had already left the bound before the FMU gave up
+                    status, message = "diverged", f"diverged: {bad} (then: {exc})"
+                    k_done = int(round((self._bad_t - t0) / h))
+            except AttributeError:
                 pass
         finally:
             if writer is not None:
@@ -387,8 +415,8 @@ class Master:
 
     def _transfer(self, cp: _Comp, sig: np.ndarray, k: int, t: float) -> None:
         sig[cp.in_dst] = sig[cp.in_src]
-        for j, s, chain in cp.faulted:
-            sig[j] = chain.apply(k, t, sig[s])
+        for j, src, apply in cp.faulted:
+            sig[j] = apply(k, t, sig.item(src))
 
     def _step_profiled(self, cp: _Comp, sig, k, t, transfer: bool) -> None:
         pc = _time.perf_counter
@@ -537,7 +565,7 @@ class Master:
                 if fl:
                     objs = [_faults.from_spec(f, sc.start_time, h, cm.ratio, target=f"{name}.{v.role}") for f in fl]
                     fault_objs += objs
-                    faulted.append((d, s, _faults.FaultChain(objs)))
+                    faulted.append((d, s, objs[0].apply if len(objs) == 1 else _faults.FaultChain(objs).apply))
             cp.in_src = np.array(src, dtype=np.intp)
             cp.in_dst = np.array(dst, dtype=np.intp)
             cp.faulted = faulted

@@ -81,8 +81,8 @@ __all__ = ["UavComponent", "ComponentError", "InitializationFailed", "VariableIn
 RUNTIME_NOTE = (
     "Runtime requirement: this FMU embeds Python code (built with pythonfmu). Its binary does not "
     "link libpython; it needs a CPython 3 interpreter (built and tested with 3.11) already loaded "
-    "in the importing process, e.g. an importer written in Python such as fmpy, with numpy "
-    "installed. Instantiate with loggingOn=true to receive error messages; a failed step makes "
+    "in the importing process, e.g. an importer written in Python such as fmpy; the bundled "
+    "code needs only the Python standard library. Instantiate with loggingOn=true to receive error messages; a failed step makes "
     "fmi2DoStep return fmi2Discard (details in the log), a failed initialisation fmi2Fatal."
 )
 

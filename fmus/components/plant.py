@@ -68,7 +68,7 @@ class QuadrotorPlant(UavComponent):
         for axis, about in zip(("p", "q", "r"), ("x", "y", "z")):
             self.input(f"tau_{axis}", 0.0, "N.m", f"Torque about body {about} as applied (after any actuator fault), held over the step")
         for name, unit, text in zip(STATE_NAMES, STATE_UNITS, STATE_TEXT):
-            self.output(name, 0.0, unit, text.capitalize(), depends_on=())
+            self.output(name, 0.0, unit, text[0].upper() + text[1:], depends_on=())
         self.output("Omega", 0.0, "rad/s", "Relative rotor speed Omega1 - Omega2 + Omega3 - Omega4 over the last step (Eq 4)", depends_on=())
         for i in range(1, 5):
             self.output(f"f{i}", 0.0, "N", f"Force of rotor {i} over the last step (mixer inverse, Eq 6)", depends_on=())

@@ -93,6 +93,8 @@ def run_scenario(
         "wall_time_s": res.wall_time,
         "simulated_time_s": sim_time,
         "realtime_factor": (sim_time / res.wall_time) if res.wall_time > 0 else None,
+        "loop_time_s": res.loop_time,
+        "realtime_factor_loop": (sim_time / res.loop_time) if res.loop_time > 0 else None,
         "steps": res.steps_done,
         "steps_planned": res.n_steps,
         "step_s": sc.step,
@@ -145,7 +147,8 @@ def summary(data: dict, out_dir: Path) -> str:
         f"scenario   {data['name']}  ({data['scenario']})",
         f"status     {data['status']}" + (f": {data['message']}" if data["message"] and data["status"] != "complete" else ""),
         f"simulated  {data['simulated_time_s']:.6g} s in {data['steps']} steps of {data['step_s']:g} s ({data['coupling']}; order {', '.join(data['order'])})",
-        f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_fmt(data['realtime_factor'])}x",
+        f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_fmt(data['realtime_factor'])}x"
+        f" (stepping loop alone: {data['loop_time_s']:.3f} s, {_fmt(data['realtime_factor_loop'])}x)",
     ]
     if data.get("delayed_connections") and data["coupling"] == "gauss-seidel":
         lines.append(f"delayed    {'; '.join(data['delayed_connections'])} (one macro step each)")

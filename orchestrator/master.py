@@ -156,6 +156,7 @@ class RunResult:
     fault_events: list[dict[str, Any]]
     warnings: list[str] = field(default_factory=list)
     profile: dict[str, Any] | None = None
+    loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
 
     @property
     def simulated_time(self) -> float:
@@ -253,6 +254,7 @@ class Master:
         wall0 = _time.perf_counter()
         columns: list[str] = []
         prof = None
+        loop_time = 0.0
         tmp = tempfile.TemporaryDirectory(prefix="uavcosim_")
         try:
             for name in sc.components:
@@ -408,7 +410,7 @@ class Master:
             status=status, message=message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
             steps_done=k_done, n_steps=N, t_end=time_at(t0, h, k_done), order=list(self.order),
             init_order=list(self.init_order), delayed=[e.label for e in self.delayed], fault_events=events,
-            warnings=list(self.warnings), profile=prof,
+            warnings=list(self.warnings), profile=prof, loop_time=loop_time,
         )
 
     # -- pieces

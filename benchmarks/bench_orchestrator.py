@@ -1,0 +1,59 @@
+"""Time a scenario through the orchestrator: total wall time, stepping loop, FMU calls vs master overhead.
+
+    python benchmarks/bench_orchestrator.py [SCENARIO] [--fmu-dir DIR] [--repeat N]
+
+Default scenario: scenarios/paper/cas_fault10.toml (6000 macro steps of 5 ms, 4 FMUs, 33
+connections, 3 faults). Each repetition runs once without profiling (the real speed) and once
+with ``profile=True`` (perf_counter around every FMI call): the overhead is the loop time minus the
+time inside FMI calls, per macro step. Nothing is written to disk.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios" / "paper" / "cas_fault10.toml"))
+    ap.add_argument("--fmu-dir", default=None)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+
+    from uavcosim.master import Master
+    from uavcosim.scenario import load_scenario
+    from uavcosim.system import load_system
+
+    sc = load_scenario(args.scenario)
+    system = load_system(sc, args.fmu_dir)
+    sim = sc.stop_time - sc.start_time
+    walls, loops, over, fmu = [], [], [], []
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        r = Master(system, None).run()
+        walls.append(time.perf_counter() - t)
+        loops.append(r.loop_time)
+        if r.status != "complete":
+            print(f"run {r.status}: {r.message}", file=sys.stderr)
+            return 1
+        p = Master(system, None, profile=True).run().profile
+        over.append(p["overhead_us_per_step"])
+        fmu.append(p["fmu_us_per_step"])
+    n = sc.n_steps
+    print(f"scenario        {sc.path.name}: {n} macro steps of {sc.step:g} s, {len(sc.components)} FMUs, "
+          f"{len(sc.connections)} connections, {len(sc.faults)} faults")
+    print(f"wall (median)   {statistics.median(walls):.3f} s   realtime factor {sim / statistics.median(walls):.1f}x (loading included)")
+    print(f"loop (median)   {statistics.median(loops):.3f} s   realtime factor {sim / statistics.median(loops):.1f}x, "
+          f"{1e6 * statistics.median(loops) / n:.1f} us per macro step")
+    print(f"FMU calls       {statistics.median(fmu):.1f} us per macro step (profiled)")
+    print(f"master overhead {statistics.median(over):.1f} us per macro step (profiled; includes the timers)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

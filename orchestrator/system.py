@@ -240,6 +240,13 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
             continue
         comps[name] = component_model(spec, path, md, sc.step, where, problems)
     system = System(sc, comps, problems)
+    by_path: dict[Path, list[str]] = {}
+    for name, cm in comps.items():
+        by_path.setdefault(cm.path.resolve(), []).append(name)
+    for path, names in by_path.items():
+        if len(names) > 1 and comps[names[0]].md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
+            problems.append(Problem("error", f"{sc.where('components', names[1], 'fmu')}: {path.name} declares canBeInstantiatedOnlyOncePerProcess=\"true\"; "
+                                    f"it cannot be used for both {', '.join(repr(n) for n in names)}"))
 
     def resolve(ref: VarRef, key: tuple, what: str = "variable") -> Var | None:
         cm = comps.get(ref.component)

@@ -342,3 +342,47 @@ def test_complete_run_writes_everything(write_scenario, tmp_path):
     assert not (out / "INCOMPLETE").exists()
     prof = m["profile"]
     assert prof["steps"] == 10 and prof["fmu_s"] > 0 and set(prof["components"]) == {"s", "a", "b"}
+
+
+def test_multirate_state_component_outputs_appear_at_its_next_point(write_scenario):
+    p = write_scenario("""
+    connections = ["s.y -> i.u"]
+    [simulation]
+    stop_time = 0.03
+    step = 0.005
+    [components.s]
+    fmu = "{Source}"
+    parameters = { y0 = 100.0 }
+    [components.i]
+    fmu = "{Integrator}"
+    step = 0.01
+    """)
+    r = run(p)
+    # i steps at k = 0, 2, 4 with u = s.y(t_k) = 100, 102, 104 and h = 0.01; x(t_2) = 1.0, x(t_4) = 2.02
+    assert r.column("i.x") == pytest.approx([0.0, 0.0, 1.0, 1.0, 2.02, 2.02, 3.06])
+
+
+def test_role_names_in_connections_and_columns(write_scenario):
+    p = write_scenario("""
+    connections = ["s.out -> a.cmd_in", "a.cmd -> b.u"]
+    [simulation]
+    stop_time = 0.02
+    step = 0.01
+    [components.s]
+    fmu = "{Source}"
+    variables = { out = "y" }
+    [components.a]
+    fmu = "{Copy}"
+    variables = { cmd_in = "u", cmd = "y", k = "gain" }
+    parameters = { k = 2.0 }
+    [components.b]
+    fmu = "{Copy}"
+    [[faults]]
+    target = "b.u"
+    type = "bias"
+    b = 1.0
+    """)
+    r = run(p)
+    assert "s.out" in r.columns and "a.cmd" in r.columns and "s.y" not in r.columns
+    assert list(r.column("a.cmd")[:2]) == [0.0, 2.0]
+    assert list(r.column("b.u")[:2]) == [1.0, 3.0]

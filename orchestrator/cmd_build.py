@@ -33,3 +33,28 @@ def run(args: argparse.Namespace) -> int:
     except build.BuildError as exc:
         raise UavcosimError(f"build failed:\n{exc}") from None
     return 0
+
+
+def ensure_built(names, out_dir: Path) -> None:
+    """Build (or find up to date) those of ``names`` that are our components, into ``out_dir``.
+
+    Called by ``uavcosim run``/``validate`` for scenarios that name built components, so a
+    newcomer's first run needs no separate build step and a stale FMU is never run. Names that
+    are not ours are left alone: the caller reports them as missing files.
+    """
+    try:
+        from uavcosim_fmus import build
+    except ImportError:  # the orchestrator installed without our components: nothing to build
+        return
+    ours = {name: build.COMPONENTS[name] for name in names if name in build.COMPONENTS}
+    if not ours:
+        return
+
+    def report(result) -> None:
+        if result.status == "built":
+            print(f"built {result.identifier} -> {result.path} ({result.seconds:.2f} s)", flush=True)
+
+    try:
+        build.build_components(ours, Path(out_dir), report=report)
+    except build.BuildError as exc:
+        raise UavcosimError(f"building the scenario's components failed:\n{exc}") from None

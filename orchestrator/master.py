@@ -255,6 +255,7 @@ class Master:
         columns: list[str] = []
         prof = None
         loop_time = 0.0
+        self._loop_t0 = None
         tmp = tempfile.TemporaryDirectory(prefix="uavcosim_")
         try:
             for name in sc.components:
@@ -315,7 +316,7 @@ class Master:
             prog_every = max(1, N // 200)
             take = np.take
             pc = _time.perf_counter
-            loop_t0 = pc()
+            loop_t0 = self._loop_t0 = pc()
             nb = 0
             bad = None
             for k in range(N):
@@ -389,6 +390,8 @@ class Master:
                 prof = self._profile_report(comps, loop_time, k_done)
         except RunError as exc:
             status, message = "failed", str(exc)
+            if getattr(self, "_loop_t0", None) is not None:
+                loop_time = _time.perf_counter() - self._loop_t0
             try:
                 bad = self._check_and_flush()
                 if bad:  # the values had already left the bound before the FMU gave up

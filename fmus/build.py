@@ -54,6 +54,7 @@ COMPONENTS: dict[str, str] = {
     "PositionPD": "uavcosim_fmus.components.position_pd:PositionPD",
     "AttitudeCAS": "uavcosim_fmus.components.attitude:AttitudeCAS",
     "AttitudeNAS": "uavcosim_fmus.components.attitude:AttitudeNAS",
+    "FaultBlock": "uavcosim_fmus.components.fault_block:FaultBlock",
 }
 
 PACKAGE = "uavcosim_fmus"

@@ -62,3 +62,47 @@ def test_info_prints_interface(tfmus, capsys):
     out = capsys.readouterr().out
     assert "canHandleVariableCommunicationStepSize=false" in out and "stepSize=0.01" in out
     assert "u " in out and "input" in out and "feedthrough  yes" in out
+
+
+def _bare_scenario(tmp_path):
+    p = tmp_path / "bare.toml"
+    p.write_text('[simulation]\nstop_time = 0.02\nstep = 0.01\n[components.s]\nfmu = "Source"\n')
+    return p
+
+
+def test_missing_builtin_calls_the_build_hook(tmp_path, tfmus, monkeypatch):
+    import shutil
+    import types
+
+    import uavcosim
+    from uavcosim.cmd_run import run_scenario
+
+    calls = []
+
+    def ensure_built(names, out_dir):
+        calls.append((list(names), out_dir))
+        out_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copy(tfmus["Source"], out_dir / "Source.fmu")
+
+    fake = types.ModuleType("uavcosim.cmd_build")
+    fake.ensure_built = ensure_built
+    monkeypatch.setitem(sys.modules, "uavcosim.cmd_build", fake)
+    monkeypatch.setattr(uavcosim, "cmd_build", fake, raising=False)
+    fmu_dir = tmp_path / "fmus"
+    res, _ = run_scenario(_bare_scenario(tmp_path), tmp_path / "out", fmu_dir=fmu_dir, plots=False)
+    assert calls == [(["Source"], fmu_dir)] and res.status == "complete"
+
+
+def test_missing_builtin_without_hook_says_build_first(tmp_path, monkeypatch, capsys):
+    import types
+
+    import uavcosim
+
+    fake = types.ModuleType("uavcosim.cmd_build")  # a build command without the ensure_built hook
+    fake.add_arguments = lambda parser: None
+    fake.run = lambda args: 0
+    monkeypatch.setitem(sys.modules, "uavcosim.cmd_build", fake)
+    monkeypatch.setattr(uavcosim, "cmd_build", fake, raising=False)
+    rc = main(["run", str(_bare_scenario(tmp_path)), "--fmu-dir", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "run `uavcosim build` first" in err and "Source" in err

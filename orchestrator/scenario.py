@@ -912,8 +912,7 @@ def apply_overrides(
         comp = sc.components.get(ref.component)
         if comp is None:
             raise InputError(f"--set {text!r}: unknown component '{ref.component}'{suggest(ref.component, sc.components)}")
-        if ref.variable in comp.start:
-            comp.start[ref.variable] = value
-        else:
-            comp.parameters[ref.variable] = value
+        tab = "start" if ref.variable in comp.start else "parameters"
+        getattr(comp, tab)[ref.variable] = value
+        sc.provenance[("components", ref.component, tab, ref.variable)] = Path(f"--set {text}")
     return sc

@@ -291,8 +291,8 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
                 problems.append(Problem("error", f"{sc.where(*key)}: type mismatch: '{c.src}' is {vs.type}, '{c.dst}' is {vd.type}"))
             if vs.unit and vd.unit and vs.unit != vd.unit:
                 problems.append(Problem("error", f"{sc.where(*key)}: unit mismatch: '{c.src}' is in '{vs.unit}', '{c.dst}' is in '{vd.unit}'"))
-            if vd.type != "Real" or vs.type != "Real":
-                pass  # non-Real connections are supported (copied through as numbers)
+            if vs.type == vd.type and vs.type != "Real":
+                problems.append(Problem("error", f"{sc.where(*key)}: '{c.src}' -> '{c.dst}' is a {vs.type} connection; the master connects Real variables only"))
             driven.add((c.dst.component, vd.name))
     for name, cm in comps.items():
         for v in cm.by_causality("input"):

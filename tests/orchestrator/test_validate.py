@@ -136,3 +136,8 @@ def test_validate_cli_ok_shows_order(write_scenario, capsys):
     rc = main(["validate", str(write_scenario(GOOD))])
     out = capsys.readouterr().out
     assert rc == 0 and "order      a, b, s (gauss-seidel)" in out and "0 error(s)" in out
+
+
+def test_set_typo_is_reported_against_the_command_line(write_scenario):
+    errs, _ = errors(write_scenario(GOOD), sets=["a.gian=3"])
+    assert any(e.startswith("--set a.gian=3: components.a.parameters.gian") and "did you mean 'gain'" in e for e in errs), errs

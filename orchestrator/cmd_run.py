@@ -82,7 +82,13 @@ def run_scenario(
     master = Master(system, out_dir, profile=profile, progress=progress, warn=warn)
     out_dir.mkdir(parents=True, exist_ok=True)
     mark_incomplete(out_dir, "run in progress (or interrupted)")
-    res = master.run()
+    try:
+        res = master.run()
+    except BaseException as exc:  # interrupted (Ctrl-C) or an internal error: results.csv keeps the rows so far
+        write_metrics(out_dir / METRICS_JSON, {"scenario": str(sc.path), "name": sc.name, "status": "failed",
+                                               "message": f"interrupted: {type(exc).__name__}: {exc}"})
+        mark_incomplete(out_dir, f"interrupted: {type(exc).__name__}: {exc}")
+        raise
 
     sim_time = res.t_end - sc.start_time
     data = {

@@ -256,6 +256,8 @@ class Master:
         prof = None
         loop_time = 0.0
         self._loop_t0 = None
+        self._check_and_flush = None
+        reraise: BaseException | None = None
         tmp = tempfile.TemporaryDirectory(prefix="uavcosim_")
         try:
             for name in sc.components:
@@ -388,17 +390,20 @@ class Master:
                 k_done = int(round((self._bad_t - t0) / h))
             if profile:
                 prof = self._profile_report(comps, loop_time, k_done)
-        except RunError as exc:
-            status, message = "failed", str(exc)
-            if getattr(self, "_loop_t0", None) is not None:
+        except (RunError, KeyboardInterrupt, Exception) as exc:
+            # keep what was computed; an FMU error is a result ("failed"), anything else is re-raised
+            if isinstance(exc, RunError):
+                status, message = "failed", str(exc)
+            else:
+                status, message = "failed", f"interrupted: {type(exc).__name__}: {exc}"
+                reraise = exc
+            if self._loop_t0 is not None:
                 loop_time = _time.perf_counter() - self._loop_t0
-            try:
+            if self._check_and_flush is not None:
                 bad = self._check_and_flush()
-                if bad:  # the values had already left the bound before the FMU gave up
+                if bad and reraise is None:  # the values had already left the bound before the FMU gave up
                     status, message = "diverged", f"diverged: {bad} (then: {exc})"
                     k_done = int(round((self._bad_t - t0) / h))
-            except AttributeError:
-                pass
         finally:
             if writer is not None:
                 writer.close()
@@ -408,6 +413,8 @@ class Master:
         events = sorted((e for f in fault_objs for e in f.log), key=lambda e: e["time"])
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
+        if reraise is not None:
+            raise reraise
         data = np.vstack(blocks) if blocks else np.zeros((0, max(1, len(columns))))
         return RunResult(
             status=status, message=message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,

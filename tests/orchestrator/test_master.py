@@ -386,3 +386,19 @@ def test_role_names_in_connections_and_columns(write_scenario):
     assert "s.out" in r.columns and "a.cmd" in r.columns and "s.y" not in r.columns
     assert list(r.column("a.cmd")[:2]) == [0.0, 2.0]
     assert list(r.column("b.u")[:2]) == [1.0, 3.0]
+
+
+def test_interrupt_keeps_rows_and_reraises(write_scenario, tmp_path):
+    from uavcosim.cmd_run import run_scenario
+
+    def progress(k, n):
+        if k >= 5:
+            raise KeyboardInterrupt
+
+    p = write_scenario(FAULT_BASE.replace("stop_time = 0.1", "stop_time = 2.0"))
+    out = tmp_path / "int"
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(p, out, plots=False, progress=progress)
+    assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
+    assert (out / "INCOMPLETE").exists()
+    assert len((out / "results.csv").read_text().splitlines()) >= 1 + 5

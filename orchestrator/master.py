@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import tempfile
 import time as _time
 import warnings as _warnings
 from dataclasses import dataclass, field
@@ -258,10 +257,9 @@ class Master:
         self._loop_t0 = None
         self._check_and_flush = None
         reraise: BaseException | None = None
-        tmp = tempfile.TemporaryDirectory(prefix="uavcosim_")
         try:
             for name in sc.components:
-                insts[name] = Instance(self.system.components[name], Path(tmp.name), self.logging_on)
+                insts[name] = Instance(self.system.components[name], self.logging_on)
             comps, sig, rec_idx, columns, slow_rec, fault_objs = self._build(insts)
             self.sig = sig
             if self.out_dir is not None:
@@ -409,7 +407,6 @@ class Master:
                 writer.close()
             for inst in insts.values():
                 inst.terminate_and_free(terminate=status != "failed")
-            tmp.cleanup()
         events = sorted((e for f in fault_objs for e in f.log), key=lambda e: e["time"])
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)

@@ -357,6 +357,36 @@ def load_system(sc: Scenario, fmu_dir: Path | str | None = None) -> System:
 # --------------------------------------------------------------------------------------------
 # instances
 
+# FMUs are extracted once per process and the folders kept until the process exits: FMUs that run
+# Python inside this interpreter (pythonfmu) leave modules in sys.modules that point into their
+# folder, and a later instance (of the same or another FMU bundling the same package) may import
+# more from there. Deleting the folder after a run would break the next run in the same process.
+_EXTRACTED: dict[tuple, Path] = {}
+_EXTRACT_ROOT: list[Path] = []
+
+
+def extracted(path: Path) -> Path:
+    """The folder where ``path`` is extracted (once per process, per file version)."""
+    from fmpy import extract
+
+    path = Path(path).resolve()
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    d = _EXTRACTED.get(key)
+    if d is not None and d.is_dir():
+        return d
+    if not _EXTRACT_ROOT:
+        import atexit
+        import tempfile
+
+        root = Path(tempfile.mkdtemp(prefix="uavcosim_fmus_"))
+        _EXTRACT_ROOT.append(root)
+        atexit.register(shutil.rmtree, root, True)
+    d = _EXTRACT_ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}"
+    extract(str(path), unzipdir=str(d))
+    _EXTRACTED[key] = d
+    return d
+
 
 class Instance:
     """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
@@ -366,8 +396,7 @@ class Instance:
     # categories asked for with fmi2SetDebugLogging when the FMU declares them (problems, not chatter)
     PROBLEM_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
 
-    def __init__(self, cm: ComponentModel, unzip_root: Path | None = None, logging_on: bool = True):
-        from fmpy import extract
+    def __init__(self, cm: ComponentModel, logging_on: bool = True):
         from fmpy.fmi2 import (
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
@@ -384,7 +413,7 @@ class Instance:
         self.unzip_dir = None
         self.fmu = None
         try:
-            self.unzip_dir = Path(extract(str(cm.path), unzipdir=None if unzip_root is None else str(unzip_root / cm.name)))
+            self.unzip_dir = extracted(cm.path)
             self.fmu = FMU2Slave(
                 guid=cm.md.guid,
                 unzipDirectory=str(self.unzip_dir),
@@ -497,6 +526,4 @@ class Instance:
         self.cleanup()
 
     def cleanup(self) -> None:
-        if self.unzip_dir is not None:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
-            self.unzip_dir = None
+        self.unzip_dir = None  # the folder stays until the process exits (see `extracted`)

@@ -15,7 +15,9 @@ SUBCOMMANDS = {
     "run": ("uavcosim.cmd_run", "run a scenario (.toml) and write results, metrics and plots"),
     "validate": ("uavcosim.cmd_validate", "check a scenario without instantiating any FMU"),
     "info": ("uavcosim.cmd_info", "print an FMU's interface"),
+    "report": ("uavcosim.cmd_report", "rerun the paper's experiments and write a Markdown report with figures"),
     "check": ("uavcosim.cmd_check", "check an FMU against a role's interface contract before running it"),
+    "export-ssp": ("uavcosim.cmd_export_ssp", "write a scenario's system as an SSP 1.0 package (faults as FaultBlock FMUs)"),
 }
 
 

@@ -1,0 +1,501 @@
+"""`uavcosim report`: run the paper's experiments and write one self-contained Markdown report.
+
+Data flow: a manifest (scenarios/paper/report.toml: experiments, settings, the paper's published
+numbers) -> independent `uavcosim run` processes, two at a time -> their metrics.json and
+results.csv -> tables, figures and a discussion generated from those numbers -> report.md + PNGs.
+Every number in the report's tables is read from a run's metrics.json; figures from its results.csv.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .results import read_results
+
+PARAMS = ("I_R", "k_r", "delta")
+AXES = ("p", "q", "r")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    scheme: str  # "cas" | "nas"
+    case: str  # "nominal" | "fault10" | "multifault"
+    setting: str  # "sampled" | "continuous"
+    scenario: Path
+
+    @property
+    def name(self) -> str:
+        return self.scenario.stem
+
+
+@dataclass
+class RunResult:
+    experiment: Experiment
+    out_dir: Path
+    returncode: int
+    wall_s: float
+    stderr: str
+    metrics: dict | None = None
+
+    @property
+    def status(self) -> str:
+        return (self.metrics or {}).get("status", "failed")
+
+
+def load_manifest(path: Path) -> dict:
+    try:
+        with open(path, "rb") as fh:
+            manifest = tomllib.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"{path}: report manifest not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    for key in ("schemes", "settings", "cases", "true_values", "paper"):
+        if key not in manifest:
+            raise InputError(f"{path}: missing key '{key}' (see scenarios/paper/report.toml)")
+    return manifest
+
+
+def experiments(manifest: dict, folder: Path, settings: list[str] | None = None) -> list[Experiment]:
+    out = []
+    for setting, s in manifest["settings"].items():
+        if settings and setting not in settings:
+            continue
+        for case in manifest["cases"]:
+            for scheme in manifest["schemes"]:
+                path = folder / f"{scheme}_{case}{s['suffix']}.toml"
+                if not path.is_file():
+                    raise InputError(f"{folder / 'report.toml'}: settings.{setting} x cases.{case} x {scheme}: scenario {path} not found")
+                out.append(Experiment(scheme, case, setting, path))
+    return out
+
+
+# --------------------------------------------------------------------------- running
+def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manifest: dict,
+            jobs: int = 2, log=print) -> list[RunResult]:
+    """Run each experiment in its own `uavcosim run` process, `jobs` at a time; show progress."""
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    # The fine-step runs take far longer: start them first so two cores stay busy to the end.
+    order = sorted(exps, key=lambda e: e.setting != "continuous")
+
+    def one(exp: Experiment) -> RunResult:
+        out = runs_dir / exp.name
+        cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
+        if step is not None and manifest["settings"][exp.setting].get("step_option"):
+            cmd += ["--step", repr(step)]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=os.environ.copy())
+        res = RunResult(exp, out, proc.returncode, time.perf_counter() - t0, proc.stderr.strip())
+        metrics = out / "metrics.json"
+        if metrics.is_file():
+            res.metrics = json.loads(metrics.read_text())
+        return res
+
+    results = []
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(one, e) for e in order]
+        for i, fut in enumerate(as_completed(futures), 1):
+            r = fut.result()
+            log(f"[{i}/{len(exps)}] {r.experiment.name:<22} {r.status:<9} {r.wall_s:6.1f} s")
+            if r.status != "complete" and r.stderr:
+                log("    " + r.stderr.splitlines()[-1][:300])
+            results.append(r)
+    key = {e: i for i, e in enumerate(exps)}
+    return sorted(results, key=lambda r: key[r.experiment])
+
+
+# --------------------------------------------------------------------------- numbers
+def fitness_of(r: RunResult, manifest: dict) -> dict | None:
+    if not r.metrics:
+        return None
+    return (r.metrics.get("metrics") or {}).get(manifest.get("fitness_metric", "rate_fitness"))
+
+
+def final_estimates(r: RunResult, manifest: dict) -> dict:
+    final = ((r.metrics or {}).get("metrics") or {}).get("final") or {}
+    comp = manifest.get("estimate_prefix", "attitude")
+    return {f"{p}_{kind}": final.get(f"{comp}.{p}_{kind}") for p in PARAMS for kind in ("hat", "eff")}
+
+
+def settled_max_error(r: RunResult, manifest: dict) -> float | None:
+    group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("settled_metric", "position_settled"))
+    if not group:
+        return None
+    values = [w["max"] for axis in group.values() if isinstance(axis, dict) for w in axis.get("windows", []) if w.get("max") is not None]
+    return max(values) if values else None
+
+
+def fmt(x, digits=2) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return f"{x:.{digits}f}"
+
+
+def fmt_g(x) -> str:
+    return "—" if x is None else f"{x:.4g}"
+
+
+def compensating_values(manifest: dict, case: str) -> dict:
+    """Under a loss of effectiveness lambda, the adaptive law can only match the plant with
+    k_r / lambda and delta / lambda (the torque it commands is scaled by lambda)."""
+    lam = manifest["cases"][case]["effectiveness"][-1][1]
+    tv = manifest["true_values"]
+    return {"I_R": tv["I_R"] / lam, "k_r": tv["k_r"] / lam, "delta": tv["delta"] / lam, "lambda": lam}
+
+
+# --------------------------------------------------------------------------- figures
+class Series:
+    """results.csv of one run, with columns by name."""
+
+    def __init__(self, path: Path):
+        self.columns, self.data = read_results(path)
+        self.index = {c: i for i, c in enumerate(self.columns)}
+        self.t = self.data[:, 0]
+
+    def __call__(self, name: str) -> np.ndarray:
+        return self.data[:, self.index[name]]
+
+    def has(self, name: str) -> bool:
+        return name in self.index
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+COLORS = {"cas": "tab:red", "nas": "tab:blue"}
+
+
+def figure_tracking(series: dict, pairs: list[tuple[str, str, str]], title: str, path: Path, ylabel_unit: str) -> None:
+    """Reference vs actual per panel, CAS and NAS overlaid. pairs: (label, ref column, actual column)."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(pairs), 1, figsize=(9, 2.3 * len(pairs) + 0.8), sharex=True, squeeze=False)
+    for ax, (label, ref, act) in zip(axes[:, 0], pairs):
+        for scheme, s in series.items():
+            if s is None or not s.has(act):
+                continue
+            # each closed loop has its own desired signal (the outer loops react to the inner one)
+            if s.has(ref):
+                ax.plot(s.t, s(ref), color=COLORS[scheme], linestyle="--", linewidth=0.9, alpha=0.7, label=f"{label} desired ({scheme.upper()} run)")
+            ax.plot(s.t, s(act), color=COLORS[scheme], linewidth=1.1, label=f"{label} {scheme.upper()}")
+        ax.set_ylabel(f"{label} [{ylabel_unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_errors(series: dict, title: str, path: Path) -> None:
+    """Fig 8: position and rate tracking errors (reference - actual), CAS and NAS."""
+    plt = _plt()
+    rows = [("x", "trajectory.x_ref", "plant.x", "m"), ("y", "trajectory.y_ref", "plant.y", "m"), ("z", "trajectory.z_ref", "plant.z", "m"),
+            ("p", "attitude.p_ref", "plant.p", "rad/s"), ("q", "attitude.q_ref", "plant.q", "rad/s"), ("r", "attitude.r_ref", "plant.r", "rad/s")]
+    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    for k, (label, ref, act, unit) in enumerate(rows):
+        ax = axes[k % 3, k // 3]
+        for scheme, s in series.items():
+            if s is not None and s.has(ref) and s.has(act):
+                ax.plot(s.t, s(ref) - s(act), color=COLORS[scheme], linewidth=0.9, label=scheme.upper(), alpha=0.85)
+        ax.set_ylabel(f"e_{label} [{unit}]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_estimates(series: dict, true_values: dict, title: str, path: Path, comp: str = "attitude", targets: dict | None = None) -> None:
+    """Fig 9: effective (solid) and raw (dotted) estimates against the true values (dashed)."""
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7.6), sharex=True)
+    for ax, p in zip(axes, PARAMS):
+        for scheme, s in series.items():
+            if s is None or not s.has(f"{comp}.{p}_eff"):
+                continue
+            ax.plot(s.t, s(f"{comp}.{p}_eff"), color=COLORS[scheme], linewidth=1.1, label=f"{scheme.upper()} effective")
+            if scheme == "nas":
+                ax.plot(s.t, s(f"{comp}.{p}_hat"), color=COLORS[scheme], linewidth=0.8, linestyle=":", label="NAS raw (hat)")
+        ax.axhline(true_values[p], color="k", linestyle="--", linewidth=1.0, label=f"true {p} = {true_values[p]:g}")
+        if targets and targets.get(p) is not None and targets[p] != true_values[p]:
+            ax.axhline(targets[p], color="tab:green", linestyle="-.", linewidth=1.0, label=f"{p}/lambda = {targets[p]:g}")
+        ax.set_ylabel(p)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> None:
+    """Fig 10: torque effectiveness applied in each fault case, measured from the runs as
+    (torque the plant got) / (torque the controller commanded), with the scheduled profile."""
+    plt = _plt()
+    cases = [c for c in series_by_case if c != "nominal"]
+    fig, axes = plt.subplots(len(cases), 1, figsize=(9, 2.6 * len(cases) + 0.6), sharex=True, squeeze=False)
+    for ax, case in zip(axes[:, 0], cases):
+        s = series_by_case[case]
+        sched = manifest["cases"][case]["effectiveness"]
+        if s is not None and s.has("plant.tau_p") and s.has("attitude.tau_p"):
+            clean, faulted = s("attitude.tau_p"), s("plant.tau_p")
+            ok = np.abs(clean) > 1e-12
+            ax.plot(s.t[ok], faulted[ok] / clean[ok], color="tab:orange", linewidth=5, alpha=0.5, label="measured: tau_p applied / commanded")
+        t_end = float(s.t[-1]) if s is not None else 30.0
+        ts = [p[0] for p in sched] + [t_end]
+        ax.step(ts, [p[1] for p in sched] + [sched[-1][1]], where="post", color="k", linewidth=1.0, label="scheduled effectiveness")
+        ax.set_ylim(-0.05, 1.1)
+        ax.set_ylabel("effectiveness")
+        ax.set_title(manifest["cases"][case]["title"], fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("Fault profiles (Fig 10)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- the document
+def window_rms(s: Series | None, column: str, window) -> float | None:
+    if s is None or not s.has(column):
+        return None
+    m = (s.t >= window[0] - 1e-9) & (s.t <= window[1] + 1e-9)
+    return float(np.sqrt(np.mean(s(column)[m] ** 2))) if m.any() else None
+
+
+def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[str, str, str]]:
+    """(claim, verdict, evidence) from the numbers of one setting. by[(scheme, case)] -> RunResult."""
+    out = []
+    tv = manifest["true_values"]
+
+    def fit(scheme, case, axis="mean"):
+        f = fitness_of(by.get((scheme, case)), manifest) if by.get((scheme, case)) else None
+        return None if f is None else f.get(axis)
+
+    def complete(scheme, case):
+        r = by.get((scheme, case))
+        return r is not None and r.status == "complete"
+
+    # 1. tracking, nominal
+    if complete("cas", "nominal") and complete("nas", "nominal"):
+        fp = (fit("cas", "nominal", "p"), fit("nas", "nominal", "p"))
+        fm = (fit("cas", "nominal"), fit("nas", "nominal"))
+        better = [a for a in AXES if (fit("nas", "nominal", a) or -1e9) >= (fit("cas", "nominal", a) or -1e9)]
+        verdict = "supported" if len(better) == 3 else ("partly" if better else "not supported")
+        out.append(("NAS tracks the desired rates at least as well as CAS (Table 3)", verdict,
+                    f"fitness NAS vs CAS: p {fmt(fp[1])} vs {fmt(fp[0])}, average {fmt(fm[1])} vs {fmt(fm[0])}; "
+                    f"NAS is at least as good on {', '.join(better) or 'no axis'}"))
+    # 2. NAS estimates converge nominally
+    r = by.get(("nas", "nominal"))
+    if r is not None and r.status == "complete":
+        est = final_estimates(r, manifest)
+        errs = {p: abs(est[f"{p}_eff"] - tv[p]) / abs(tv[p]) for p in PARAMS if est.get(f"{p}_eff") is not None}
+        good = [p for p, e in errs.items() if e <= 0.05]
+        verdict = "supported" if len(good) == 3 else ("partly" if good else "not supported")
+        out.append(("NAS's estimates converge to the true values nominally (Fig 9)", verdict,
+                    "final effective estimate error: " + ", ".join(f"{p} {100 * e:.1f} %" for p, e in errs.items())
+                    + " (within 5 %: " + (", ".join(good) or "none") + ")"))
+    # 3. CAS estimates do not converge
+    r = by.get(("cas", "nominal"))
+    if r is not None and r.status == "complete":
+        est = final_estimates(r, manifest)
+        errs = {p: abs(est[f"{p}_hat"] - tv[p]) / abs(tv[p]) for p in PARAMS if est.get(f"{p}_hat") is not None}
+        converged = [p for p, e in errs.items() if e <= 0.05]
+        verdict = "supported" if not converged else ("partly" if len(converged) < 3 else "not supported")
+        out.append(("CAS's estimates do not converge to the true values (Fig 9)", verdict,
+                    "final estimate error: " + ", ".join(f"{p} {100 * e:.1f} %" for p, e in errs.items())
+                    + ("; converged nonetheless: " + ", ".join(converged) if converged else "")))
+    # 4, 5. robustness under faults
+    for case in ("fault10", "multifault"):
+        if case not in manifest["cases"]:
+            continue
+        table = manifest["cases"][case]["table"]
+        paper = manifest["paper"][f"table{table}"]
+        cas_ok, nas_ok = complete("cas", case), complete("nas", case)
+        fc, fn = fit("cas", case), fit("nas", case)
+        pc, pn = fit("cas", case, "p"), fit("nas", case, "p")
+        if not nas_ok:
+            verdict = "not supported"
+        elif not cas_ok:
+            verdict = "supported"
+        else:
+            verdict = "supported" if (pn or -1e9) > (pc or -1e9) + 5.0 else ("partly" if (pn or -1e9) >= (pc or -1e9) else "not supported")
+        status = f"CAS run {by[('cas', case)].status}, NAS run {by[('nas', case)].status}"
+        out.append((f"Under '{manifest['cases'][case]['title']}', NAS keeps tracking while CAS degrades (Table {table}, Fig 11)", verdict,
+                    f"{status}; p fitness NAS {fmt(pn)} vs CAS {fmt(pc)} (paper {paper['nas']['p']:.1f} vs {paper['cas']['p']:.1f}); "
+                    f"average NAS {fmt(fn)} vs CAS {fmt(fc)}"))
+        r = by.get(("nas", case))
+        if r is not None and r.status == "complete":
+            comp = compensating_values(manifest, case)
+            est = final_estimates(r, manifest)
+            out.append((f"NAS's estimates absorb the lost effectiveness in '{case}' (k_r/lambda, delta/lambda)", "observed",
+                        f"lambda = {comp['lambda']:g}: k_r_eff {fmt_g(est['k_r_eff'])} vs {comp['k_r']:g}, delta_eff {fmt_g(est['delta_eff'])} vs {comp['delta']:g}"))
+    # 6. conditioning of the q and r fitness
+    s = series.get(("nas", "nominal"))
+    if s is not None:
+        window = tuple((fitness_of(by[("nas", "nominal")], manifest) or {}).get("window", (15.0, 25.0)))
+        rms = {a: window_rms(s, f"plant.{a}", window) for a in AXES}
+        out.append(("(our check) q and r are excited enough in the window for Eq 43 to be meaningful", "not supported" if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "supported",
+                    "rms rate in the window: " + ", ".join(f"{a} {fmt_g(v)} rad/s" for a, v in rms.items())
+                    + "; with psi_d = 0 and the only manoeuvre in the window along y, r (and partly q) is tiny, so a small absolute "
+                      "error gives a very low or negative fitness (the paper's ~99 % on r implies a yaw-exciting trajectory it does not state)"))
+    return out
+
+
+def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, command: str, step: float | None) -> Path:
+    fig_dir = out_dir / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    tv = manifest["true_values"]
+    lines = [f"# {manifest.get('title', 'Reproduction report')}", ""]
+    lines += [f"Generated by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
+              f"{_git_note()}. Every number in the tables is read from the runs' `metrics.json` "
+              f"(in `runs/`); the figures are drawn from their `results.csv`. Model, corrections and gain "
+              f"sets: [docs/model.md](../model.md).", ""]
+    lines += ["## Runs", "", "| experiment | setting | status | wall time [s] | realtime factor | max settled position error [m] |", "| --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        rtf = (r.metrics or {}).get("realtime_factor")
+        lines.append(f"| `{r.experiment.name}` | {r.experiment.setting} | {r.status} | {r.wall_s:.1f} | {fmt(rtf, 1)} | {fmt_g(settled_max_error(r, manifest))} |")
+    failed = [r for r in results if r.status != "complete"]
+    if failed:
+        lines += ["", "Runs that did not complete (the tables use what they computed up to the failure, when any):", ""]
+        for r in failed:
+            msg = (r.metrics or {}).get("message") or (r.stderr.splitlines()[-1] if r.stderr else "")
+            lines.append(f"- `{r.experiment.name}`: {r.status}: {msg[:400]}")
+    lines.append("")
+
+    for setting, sdef in manifest["settings"].items():
+        rs = [r for r in results if r.experiment.setting == setting]
+        if not rs:
+            continue
+        by = {(r.experiment.scheme, r.experiment.case): r for r in rs}
+        series = {}
+        for key, r in by.items():
+            path = r.out_dir / "results.csv"
+            series[key] = Series(path) if path.is_file() and path.stat().st_size > 0 else None
+        title = sdef["title"] + (f" (macro step overridden: {step:g} s)" if step and sdef.get("step_option") else "")
+        lines += [f"## Setting: {title}", ""]
+        # Tables 3-5
+        for case, cdef in manifest["cases"].items():
+            paper = manifest["paper"].get(f"table{cdef['table']}")
+            lines += [f"### Table {cdef['table']}: rate fitness (%), {cdef['title']}", "",
+                      "| variable | CAS (ours) | CAS (paper) | Δ | NAS (ours) | NAS (paper) | Δ |", "| --- | --- | --- | --- | --- | --- | --- |"]
+            for axis in (*AXES, "mean"):
+                row = [axis if axis != "mean" else "average"]
+                for scheme in manifest["schemes"]:
+                    f = fitness_of(by[(scheme, case)], manifest) if (scheme, case) in by else None
+                    ours = None if f is None else f.get(axis)
+                    theirs = paper[scheme][axis] if paper else None
+                    diff = None if ours is None or theirs is None else ours - theirs
+                    status = by[(scheme, case)].status if (scheme, case) in by else "missing"
+                    mark = "" if status == "complete" else f" ({status})"
+                    row += [fmt(ours) + mark, fmt(theirs), fmt(diff)]
+                lines.append("| " + " | ".join(row) + " |")
+            lines.append("")
+        # Final estimates
+        lines += ["### Final estimates", "", f"True values: I_R = {tv['I_R']:g} kg m², k_r = {tv['k_r']:g} N m s, delta = {tv['delta']:g} rad/s². "
+                  "Under a fault the values that compensate the lost effectiveness lambda are p/lambda (last column).", "",
+                  "| experiment | I_R hat | I_R eff | k_r hat | k_r eff | delta hat | delta eff | error of eff vs true (vs /lambda) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in rs:
+            est = final_estimates(r, manifest)
+            comp = compensating_values(manifest, r.experiment.case)
+            errs = []
+            for p in PARAMS:
+                e = est.get(f"{p}_eff")
+                if e is None:
+                    errs.append(f"{p} —")
+                    continue
+                text = f"{p} {100 * (e - tv[p]) / tv[p]:+.1f} %"
+                if comp["lambda"] != 1.0:
+                    text += f" ({100 * (e - comp[p]) / comp[p]:+.1f} %)"
+                errs.append(text)
+            lines.append(f"| `{r.experiment.name}` | " + " | ".join(fmt_g(est[f"{p}_{k}"]) for p in PARAMS for k in ("hat", "eff")) + " | " + "; ".join(errs) + " |")
+        lines.append("")
+        # Figures
+        tag = setting
+        nominal = {scheme: series.get((scheme, "nominal")) for scheme in manifest["schemes"]}
+        figs = []
+        f = fig_dir / f"{tag}_fig5_positions.png"
+        figure_tracking(nominal, [(a, f"trajectory.{a}_ref", f"plant.{a}") for a in "xyz"], f"Positions, nominal (Fig 5) — {tag}", f, "m")
+        figs.append(("Fig 5: positions vs reference, nominal", f))
+        f = fig_dir / f"{tag}_fig6_angles.png"
+        figure_tracking(nominal, [(a, f"position.{a}_ref", f"plant.{a}") for a in ("phi", "theta", "psi")], f"Euler angles, nominal (Fig 6) — {tag}", f, "rad")
+        figs.append(("Fig 6: Euler angles vs desired, nominal", f))
+        f = fig_dir / f"{tag}_fig7_rates.png"
+        figure_tracking(nominal, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, nominal (Fig 7) — {tag}", f, "rad/s")
+        figs.append(("Fig 7: body rates vs desired, nominal", f))
+        f = fig_dir / f"{tag}_fig8_errors.png"
+        figure_errors(nominal, f"Tracking errors, nominal (Fig 8) — {tag}", f)
+        figs.append(("Fig 8: tracking errors, nominal", f))
+        f = fig_dir / f"{tag}_fig9_estimates.png"
+        figure_estimates(nominal, tv, f"Parameter estimates, nominal (Fig 9) — {tag}", f)
+        figs.append(("Fig 9: effective estimates converging to the true values (dashed), nominal", f))
+        f = fig_dir / f"{tag}_fig10_faults.png"
+        figure_fault_profiles({case: series.get(("nas", case)) for case in manifest["cases"]}, manifest, f)
+        figs.append(("Fig 10: fault profiles (scheduled, and measured from the NAS runs)", f))
+        for case, label in (("fault10", "a"), ("multifault", "b")):
+            if case not in manifest["cases"]:
+                continue
+            faulted = {scheme: series.get((scheme, case)) for scheme in manifest["schemes"]}
+            f = fig_dir / f"{tag}_fig11{label}_rates_{case}.png"
+            figure_tracking(faulted, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, {manifest['cases'][case]['title']} (Fig 11{label}) — {tag}", f, "rad/s")
+            figs.append((f"Fig 11{label}: body rates under '{manifest['cases'][case]['title']}'", f))
+            f = fig_dir / f"{tag}_estimates_{case}.png"
+            figure_estimates(faulted, tv, f"Parameter estimates, {manifest['cases'][case]['title']} — {tag}", f,
+                             targets=compensating_values(manifest, case))
+            figs.append((f"Estimates under '{manifest['cases'][case]['title']}' (green: the values that compensate lambda)", f))
+        lines += ["### Figures", ""]
+        for caption, path in figs:
+            lines += [f"**{caption}**", "", f"![{caption}](figures/{path.name})", ""]
+        # Discussion
+        lines += ["### What the runs support", "", "| claim of the paper | verdict | evidence (from the numbers above) |", "| --- | --- | --- |"]
+        for claim, verdict, evidence in claims(manifest, by, series, setting):
+            lines.append(f"| {claim} | **{verdict}** | {evidence} |")
+        lines.append("")
+
+    lines += ["## Why our numbers differ from the paper's", "",
+              "- The paper's alpha = 1000 is unstable under the Mambo's 5 ms zero-order hold; its simulations must have been "
+              "continuous-time. The 5 ms setting therefore uses different, stable gains (docs/model.md, 'Gain sets'), and its "
+              "tracking is limited by the sampling delay, not by the adaptive laws.",
+              "- The paper does not state its trajectory, the angle-to-rate loop, k_f, or how rho1 was chosen (no rho1 satisfies "
+              "Eq 36); our choices are documented with their reasons in docs/model.md. Its exact table values were not reproduced.",
+              "- With psi_d = 0 the q and r rates in the [15, 25] s window are small, so their Eq 43 fitness is ill-conditioned "
+              "(a small absolute error gives a low or negative percentage); p is the meaningful column.",
+              ""]
+    lines += ["## Reproduce", "", "```", command, "```", ""]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _git_note() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5)
+        if rev.returncode == 0:
+            return f" from commit `{rev.stdout.strip()}`" + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return ""

@@ -19,7 +19,7 @@ EXIT_DIVERGED = 3
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("scenario", help="scenario file (.toml) or SSP package (.ssp)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario-stem>/)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="override a parameter/start value (repeatable); VALUE is a TOML value")
@@ -71,7 +71,14 @@ def run_scenario(
     from .results import METRICS_JSON, clear_incomplete, mark_incomplete, write_metrics
     from .system import load_system
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    elif Path(scenario).suffix == ".ssp":  # an SSP package (uavcosim.ssp; e.g. from `uavcosim export-ssp`)
+        from .ssp import load_ssp
+
+        sc = load_ssp(scenario)
+    else:
+        sc = load_scenario(scenario)
     apply_overrides(sc, step=step, stop_time=stop_time, coupling=coupling, sets=sets)
     if out_dir is None:
         out_dir = Path("results") / sc.path.stem
@@ -127,7 +134,7 @@ def run_scenario(
 
             suffix = "" if res.status == "complete" else f" ({res.status} at t = {res.t_end:g} s)"
             try:
-                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix)]
+                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events)]
             except Exception as exc:
                 data["plots_error"] = f"{type(exc).__name__}: {exc}"
     if res.profile:

@@ -7,8 +7,11 @@ from typing import Callable
 import numpy as np
 
 
-def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "") -> list[Path]:
-    """Write one PNG per PlotSpec into ``out_dir``; returns the files written."""
+def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "",
+               events: list[dict] | None = None) -> list[Path]:
+    """Write one PNG per PlotSpec into ``out_dir``; returns the files written.
+
+    ``events``: fault events (dicts with ``time``), drawn as thin vertical lines on every panel."""
     if not plots:
         return []
     import matplotlib
@@ -29,6 +32,9 @@ def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: 
                 ax.plot(t[m], get(var)[m], label=var, linewidth=1.2)
                 if var in p.true_values:
                     ax.axhline(p.true_values[var], linestyle="--", color="k", linewidth=0.9, label=f"{var} (true)")
+            for n_ev, ev in enumerate(sorted({e["time"] for e in events or []})):
+                if not p.window or p.window[0] <= ev <= p.window[1]:
+                    ax.axvline(ev, color="tab:red", linestyle=":", linewidth=0.8, label="fault event" if n_ev == 0 else None)
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize=8)
         axes[-1, 0].set_xlabel("time [s]")

@@ -293,6 +293,8 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
                 problems.append(Problem("error", f"{sc.where(*key)}: unit mismatch: '{c.src}' is in '{vs.unit}', '{c.dst}' is in '{vd.unit}'"))
             if vs.type == vd.type and vs.type != "Real":
                 problems.append(Problem("error", f"{sc.where(*key)}: '{c.src}' -> '{c.dst}' is a {vs.type} connection; the master connects Real variables only"))
+            if (c.dst.component, vd.name) in driven:
+                problems.append(Problem("error", f"{sc.where(*key)}: input '{c.dst}' (FMU variable '{vd.name}') is already driven by another connection; an input can have only one source"))
             driven.add((c.dst.component, vd.name))
     for name, cm in comps.items():
         for v in cm.by_causality("input"):

@@ -141,3 +141,10 @@ def test_validate_cli_ok_shows_order(write_scenario, capsys):
 def test_set_typo_is_reported_against_the_command_line(write_scenario):
     errs, _ = errors(write_scenario(GOOD), sets=["a.gian=3"])
     assert any(e.startswith("--set a.gian=3: components.a.parameters.gian") and "did you mean 'gain'" in e for e in errs), errs
+
+
+def test_input_driven_twice_through_a_role_name(write_scenario):
+    p = write_scenario(GOOD.replace('"a.y -> b.u"', '"a.y -> b.u", "s.y -> b.inp"').replace(
+        '[components.b]\nfmu = "{Copy}"', '[components.b]\nfmu = "{Copy}"\nvariables = { inp = "u" }'))
+    errs, _ = errors(p)
+    assert any("connections[2]" in e and "already driven" in e for e in errs), errs

@@ -402,3 +402,15 @@ def test_interrupt_keeps_rows_and_reraises(write_scenario, tmp_path):
     assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
     assert (out / "INCOMPLETE").exists()
     assert len((out / "results.csv").read_text().splitlines()) >= 1 + 5
+
+
+def test_feedthrough_override_and_explicit_order(write_scenario):
+    text = CHAIN.replace("{coupling}", "gauss-seidel").replace("{{", "{").replace("}}", "}")
+    # a declared non-feedthrough: b reads a's output as it stood at t_k (computed in step k-1)
+    r = run(write_scenario(text.replace('[components.a]\nfmu = "{Copy}"', '[components.a]\nfmu = "{Copy}"\nfeedthrough = false'), "ft.toml"))
+    assert list(r.column("b.y"))[:5] == [10, 10, 11, 12, 13]
+    # explicit order stepping b before a: the a -> b connection carries one step of delay
+    r = run(write_scenario(text.replace("step = 0.01\n", 'step = 0.01\norder = ["s", "b", "a"]\n'), "ord.toml"))
+    assert r.order == ["s", "b", "a"] and r.delayed == ["a.y -> b.u"]
+    assert list(r.column("b.y"))[:5] == [10, 10, 11, 12, 13]
+    assert any("explicit order" in w for w in r.warnings)

@@ -12,7 +12,7 @@ from .scenario import COUPLINGS, apply_overrides, errors_of, parse_scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario file (.toml)")
+    p.add_argument("scenario", nargs="+", help="scenario file(s) (.toml)")
     p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE", help="check with this override (repeatable)")
     p.add_argument("--step", type=float, metavar="H", help="check with this macro step")
@@ -41,7 +41,21 @@ def validate(path, fmu_dir=None, *, sets=None, step=None, stop_time=None, coupli
 
 
 def run(args) -> int:
-    problems, system = validate(args.scenario, args.fmu_dir, sets=args.set, step=args.step, stop_time=args.stop_time,
+    rc = 0
+    for i, path in enumerate(args.scenario):
+        if len(args.scenario) > 1:
+            print(("\n" if i else "") + f"== {path}")
+        try:
+            rc = max(rc, _validate_one(args, path))
+        except InputError as exc:  # unreadable file: report and go on with the others
+            print(f"error: {exc}")
+            print(f"{path}: 1 error(s), 0 warning(s)")
+            rc = max(rc, 1)
+    return rc
+
+
+def _validate_one(args, path) -> int:
+    problems, system = validate(path, args.fmu_dir, sets=args.set, step=args.step, stop_time=args.stop_time,
                                 coupling=args.coupling, build=not args.no_build)
     errs = errors_of(problems)
     for p in problems:
@@ -65,5 +79,5 @@ def run(args) -> int:
         if m.delayed:
             print("delayed    " + "; ".join(e.label for e in m.delayed) + " (one macro step each)")
     n_warn = len(problems) - len(errs)
-    print(f"{args.scenario}: {len(errs)} error(s), {n_warn} warning(s)")
+    print(f"{path}: {len(errs)} error(s), {n_warn} warning(s)")
     return 1 if errs else 0

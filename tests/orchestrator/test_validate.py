@@ -148,3 +148,12 @@ def test_input_driven_twice_through_a_role_name(write_scenario):
         '[components.b]\nfmu = "{Copy}"', '[components.b]\nfmu = "{Copy}"\nvariables = { inp = "u" }'))
     errs, _ = errors(p)
     assert any("connections[2]" in e and "already driven" in e for e in errs), errs
+
+
+def test_validate_several_files(write_scenario, tmp_path, capsys):
+    good = write_scenario(GOOD, "good.toml")
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[simulation\n")
+    rc = main(["validate", str(good), str(bad)])
+    out = capsys.readouterr().out
+    assert rc == 1 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out

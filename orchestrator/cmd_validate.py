@@ -12,7 +12,7 @@ from .scenario import COUPLINGS, apply_overrides, errors_of, parse_scenario
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="+", help="scenario file(s) (.toml)")
+    p.add_argument("scenario", nargs="+", help="scenario file(s) (.toml) or SSP package(s) (.ssp)")
     p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE", help="check with this override (repeatable)")
     p.add_argument("--step", type=float, metavar="H", help="check with this macro step")
@@ -25,7 +25,12 @@ def validate(path, fmu_dir=None, *, sets=None, step=None, stop_time=None, coupli
     """Return (problems, system or None). InputError only for files that cannot be read at all."""
     from .system import check_system
 
-    sc, problems = parse_scenario(path)
+    if str(path).endswith(".ssp"):  # an SSP package (uavcosim.ssp)
+        from .ssp import parse_ssp
+
+        sc, problems = parse_ssp(path)
+    else:
+        sc, problems = parse_scenario(path)
     if sc is None:
         return problems, None
     apply_overrides(sc, step=step, stop_time=stop_time, coupling=coupling, sets=sets)

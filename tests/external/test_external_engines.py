@@ -1,0 +1,165 @@
+"""Our FMUs and system in external SSP engines: libcosim (libcosimpy) and Ecos (ecospy).
+
+The NAS loop with the Jacobi-safe gains (scenarios/external/*_jacobi.toml) is exported with
+``uavcosim export-ssp`` and run for 10 s in our orchestrator (``coupling = jacobi``: the engines
+step Jacobi-style), in libcosim and in Ecos. To exercise all three axes within 10 s the x and y
+moves are moved forward to 2 s and 5 s (``--set``). The plant trajectories must agree:
+
+* libcosim within 1e-12 (absolute; states are O(1) m, O(0.1) rad and rad/s). Measured: <= 8.2e-15.
+  It keeps time as integer nanoseconds, so t_k differs from ours (t0 + k h) by rounding only.
+* Ecos within 1e-11. Measured: <= 1.0e-13. Ecos accumulates t += h in floating point (1.6e-13 s
+  behind/ahead after 2000 steps); the trajectory and the plant's h(t) see slightly different t.
+
+Every run is a subprocess: our FMUs replace sys.modules entries of the process that loads them,
+libcosim may abort the process on an FMU initialisation error. The engine tests are skipped
+(with the reason) when libcosimpy/ecospy are not installed (``pip install .[external]``); CI
+installs them. The gain-set test needs no external engine.
+"""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from engines import PLANT_STATE, TORQUES, run_in_ecos, run_in_libcosim
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIOS = REPO / "scenarios"
+STOP = 10.0
+STEP = 0.005
+MOVES = ["trajectory.x_move_start=2.0", "trajectory.y_move_start=5.0"]
+CASES = {"nominal": "nas_nominal_jacobi.toml", "fault10": "nas_fault10_jacobi.toml"}
+TOLERANCE = {"libcosim": 1e-12, "ecos": 1e-11}
+RUNNERS = {"libcosim": run_in_libcosim, "ecos": run_in_ecos}
+MODULES = {"libcosim": "libcosimpy", "ecos": "ecospy"}
+
+
+def need(engine: str) -> None:
+    # find_spec, not importorskip: importing would load the engine's native library into pytest's process
+    if importlib.util.find_spec(MODULES[engine]) is None:
+        pytest.skip(f"{MODULES[engine]} is not installed (pip install .[external]); "
+                    f"the {engine} comparison cannot run")
+
+
+@pytest.fixture(scope="session")
+def fmu_dir() -> Path:
+    from uavcosim_fmus.build import BuildError, build_all
+
+    out = Path(os.environ.get("UAVCOSIM_TEST_FMU_DIR", REPO / "build" / "fmus"))
+    try:
+        build_all(out)  # builds in a subprocess; cached
+    except BuildError as exc:
+        pytest.fail(f"building the component FMUs failed:\n{exc}", pytrace=False)
+    return out
+
+
+def run_ours(source: Path, out: Path, fmu_dir: Path, *extra: str) -> tuple[int, dict[str, np.ndarray]]:
+    """``uavcosim run`` in a fresh interpreter; (exit code, results.csv columns)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "uavcosim.cli", "run", str(source), "--out", str(out), "--fmu-dir", str(fmu_dir),
+         "--quiet", "--no-plots", *extra], capture_output=True, text=True, timeout=600)
+    data: dict[str, np.ndarray] = {}
+    results = out / "results.csv"
+    if results.is_file():
+        with results.open() as f:
+            rows = list(csv.reader(f))
+        cols = np.array([[float(x) for x in r] for r in rows[1:]]) if len(rows) > 1 else np.zeros((0, len(rows[0])))
+        data = {name: cols[:, i] for i, name in enumerate(rows[0])}
+    if proc.returncode not in (0, 1, 3):
+        pytest.fail(f"uavcosim run {source} crashed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
+    return proc.returncode, data
+
+
+class Case:
+    def __init__(self, name: str, tmp: Path, fmu_dir: Path):
+        from uavcosim.cmd_export_ssp import export
+
+        self.name = name
+        self.ssp = tmp / f"{name}.ssp"
+        export(SCENARIOS / "external" / CASES[name], self.ssp, fmu_dir, sets=MOVES, stop_time=STOP, build=False)
+        code, self.ours = run_ours(self.ssp, tmp / f"ours_{name}", fmu_dir, "--coupling", "jacobi")
+        assert code == 0, f"our run of {self.ssp} did not complete"
+        self._engines: dict[str, dict] = {}
+
+    def engine(self, engine: str) -> dict:
+        if engine not in self._engines:
+            self._engines[engine] = RUNNERS[engine](self.ssp, STOP, STEP)
+        return self._engines[engine]
+
+
+@pytest.fixture(scope="module")
+def cases(tmp_path_factory, fmu_dir):
+    made: dict[str, Case] = {}
+
+    def get(name: str) -> Case:
+        if name not in made:
+            made[name] = Case(name, tmp_path_factory.mktemp(f"ext_{name}"), fmu_dir)
+        return made[name]
+
+    return get
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+@pytest.mark.parametrize("case", list(CASES))
+def test_plant_trajectory_agrees_with_ours(cases, case, engine):
+    need(engine)
+    c = cases(case)
+    theirs = c.engine(engine)
+    n = int(round(STOP / STEP))
+    assert len(theirs["time"]) == n
+    # their row j is read after step j+1 (t_{j+1}); our row k holds the plant state at t_k
+    diffs = {v: float(np.max(np.abs(np.asarray(theirs[v]) - c.ours[v][1:]))) for v in PLANT_STATE}
+    worst = max(diffs, key=diffs.get)
+    assert diffs[worst] <= TOLERANCE[engine], f"{engine} vs ours ({case}): max |diff| per state {diffs}"
+    # the run did go somewhere: all three 1 m moves were flown
+    for axis in "xyz":
+        assert abs(c.ours[f"plant.{axis}"][-1] - 1.0) < 0.05
+    # torques: their row j = computed in step j = our row j
+    for v in TORQUES:
+        d = float(np.max(np.abs(np.asarray(theirs[v]) - c.ours[v][:-1])))
+        assert d <= 100 * TOLERANCE[engine], f"{engine} vs ours ({case}): {v} max |diff| {d:g}"
+
+
+def test_time_grids(cases):
+    need("libcosim")
+    need("ecos")
+    c = cases("nominal")
+    grid = STEP * np.arange(1, int(round(STOP / STEP)) + 1)
+    lc = np.asarray(c.engine("libcosim")["time"])
+    ec = np.asarray(c.engine("ecos")["time"])
+    assert np.max(np.abs(lc - grid)) <= 4e-15  # integer ns / 1e9 vs k*h: rounding only
+    drift = float(np.max(np.abs(ec - grid)))
+    assert drift <= 1e-12, f"Ecos' accumulated time drifted {drift:g} s in {STOP:g} s"  # measured 1.6e-13
+
+
+def test_fault_block_is_one_more_jacobi_stage(cases):
+    """In the exported SSP under Jacobi the FaultBlock reads the torque of the previous step:
+    y_k = k(t_k) tau_{k-1}, with k = 0.1 from the first t_k >= 2 s; so the plant gets tau_{k-2}."""
+    c = cases("fault10")
+    t = c.ours["time"]
+    for axis in "pqr":
+        tau, y = c.ours[f"attitude.tau_{axis}"], c.ours[f"fault_effectiveness_{axis}.y"]
+        # rows 1 .. N-1 (the last row, at t_stop, repeats the feedthrough outputs of step N-1)
+        gain = np.where(t[1:-1] >= 2.0 - 1e-9 * STEP, 0.1, 1.0)
+        assert np.array_equal(y[1:-1], gain * tau[:-2])
+        assert np.any(gain == 0.1) and np.any(gain == 1.0)
+
+
+def test_gain_sets_under_jacobi(fmu_dir, tmp_path):
+    """Jacobi's extra step of delay per feedthrough stage at 5 ms: the Gauss-Seidel gains (gs_5ms,
+    alpha = 300) make the loop diverge, the jacobi_5ms gains (alpha = 1000 -> alpha_d = 198.7) fly."""
+    code, gs = run_ours(SCENARIOS / "paper" / "nas_nominal.toml", tmp_path / "gs", fmu_dir,
+                        "--coupling", "jacobi", "--stop-time", "5")
+    assert code in (1, 3), "the gs_5ms gains under Jacobi coupling were expected to diverge"
+    assert gs["time"][-1] < 2.0  # measured: the plant's phi becomes inf at t = 1.395 s
+    code, jac = run_ours(SCENARIOS / "external" / "nas_nominal_jacobi.toml", tmp_path / "jac", fmu_dir,
+                         "--stop-time", "5")
+    assert code == 0
+    assert abs(jac["plant.z"][-1] - 1.0) < 0.02
+    assert np.max(np.abs(jac["plant.phi"])) < 0.05 and np.max(np.abs(jac["plant.theta"])) < 0.05

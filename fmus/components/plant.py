@@ -7,6 +7,7 @@ output depends on the inputs set at the same instant (ModelStructure dependencie
 """
 from __future__ import annotations
 
+import math
 from math import isfinite
 
 from uavcosim_fmus.components.base import UavComponent
@@ -14,7 +15,7 @@ from uavcosim_fmus.core import params
 from uavcosim_fmus.core.attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
 from uavcosim_fmus.core.mixer import forces_from_commands, relative_rotor_speed
 from uavcosim_fmus.core.plant import STATE_NAMES, PlantParams, integrate
-from uavcosim_fmus.core.rotations import check_not_singular
+from uavcosim_fmus.core.rotations import EulerSingularityError, check_not_singular
 
 STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("rad",) * 3 + ("rad/s",) * 3
 STATE_TEXT = (
@@ -118,10 +119,13 @@ class QuadrotorPlant(UavComponent):
         tau = self._apply_inputs()
         try:
             state = integrate(self._state, t, h, self.dt_internal, self.thrust, tau, self.Omega, self._P)
-        except ValueError as exc:  # EulerSingularityError
+        except EulerSingularityError as exc:
             self.fail(f"state at t = {t!r} s: {exc}")
+        except (ValueError, OverflowError):  # math.sin(inf) etc.: an RK4 stage blew up
+            state = (math.inf,) * 12
         for name, value in zip(STATE_NAMES, state):
             if not isfinite(value):
-                self.fail(f"state {name} became {value!r} during the step from t = {t!r} s (diverged)")
+                self.fail(f"the state diverged during the step from t = {t!r} s ({name} = {value!r}; "
+                          f"state at t: " + ", ".join(f"{n} = {v:.6g}" for n, v in zip(STATE_NAMES, self._state)) + ")")
         self._state = state
         self._publish_state()

@@ -1,0 +1,170 @@
+"""SSP export and import (uavcosim.ssp): round trips of the paper scenarios, fault splicing, errors.
+
+Only model descriptions are read (no FMU is instantiated), so this runs in-process.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import pytest
+
+from uavcosim.errors import InputError
+from uavcosim.scenario import FaultEventSpec, FaultSpec, VarRef, load_scenario
+from uavcosim.ssp import PARAMETER_SET, export_ssp, fault_block_parameters, load_ssp, parse_ssp
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = REPO / "scenarios" / "paper"
+
+
+@pytest.fixture(scope="session")
+def fmu_dir() -> Path:
+    from uavcosim_fmus.build import build_all
+
+    out = Path(os.environ.get("UAVCOSIM_TEST_FMU_DIR", REPO / "build" / "fmus"))
+    build_all(out)  # in a subprocess; cached
+    return out
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _export(name: str, tmp_path: Path, fmu_dir: Path, **changes):
+    sc = load_scenario(PAPER / name)
+    for comp, step in changes.get("steps", {}).items():
+        sc.components[comp].step = step
+    out = tmp_path / (Path(name).stem + ".ssp")
+    rep = export_ssp(sc, out, fmu_dir)
+    return sc, out, rep
+
+
+def test_round_trip_nominal(tmp_path, fmu_dir):
+    sc, out, rep = _export("nas_nominal.toml", tmp_path, fmu_dir)
+    back = load_ssp(out)
+    assert list(back.components) == list(sc.components) == rep.components
+    assert (back.start_time, back.stop_time, back.step) == (sc.start_time, sc.stop_time, sc.step)
+    assert back.coupling == "gauss-seidel" and back.faults == []
+    assert {str(c) for c in back.connections} == {str(c) for c in sc.connections}
+    for name, spec in sc.components.items():
+        b = back.components[name]
+        assert b.parameters == spec.start_values()
+        assert type(b.parameters.get("alpha_discretisation", 0)) is int  # Integer stays Integer
+        assert _sha(b.fmu_path.read_bytes()) == _sha(spec.resolve_fmu(fmu_dir).read_bytes())
+        assert b.step is None
+
+
+def test_ssd_has_what_libcosim_and_ecos_need(tmp_path, fmu_dir):
+    _, out, _ = _export("nas_nominal.toml", tmp_path, fmu_dir)
+    with zipfile.ZipFile(out) as z:
+        names = set(z.namelist())
+        text = z.read("SystemStructure.ssd").decode()
+    assert names == {"SystemStructure.ssd"} | {f"resources/{c}.fmu" for c in ("trajectory", "position", "attitude", "plant")}
+    for prefix in ("ssd", "ssc", "ssv", "osp"):  # literal prefixes: both engines match on them
+        assert f"xmlns:{prefix}=" in text
+    root = ET.fromstring(text)
+    assert root.get("version") == "1.0"
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+          "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+    sets = root.findall(".//ssv:ParameterSet", ns)
+    assert sets and {s.get("name") for s in sets} == {PARAMETER_SET}
+    algo = root.find("ssd:DefaultExperiment//osp:FixedStepAlgorithm", ns)
+    assert float(algo.get("baseStepSize")) == 0.005
+    de = root.find("ssd:DefaultExperiment", ns)
+    assert (float(de.get("startTime")), float(de.get("stopTime"))) == (0.0, 30.0)
+    # every connected variable has a connector with its causality
+    plant = root.find(".//ssd:Component[@name='plant']", ns)
+    kinds = {c.get("name"): c.get("kind") for c in plant.find("ssd:Connectors", ns)}
+    assert kinds["tau_p"] == "input" and kinds["x"] == "output"
+    assert 'unit="N.m"' in text and "<ssc:Unit name=\"N.m\"><ssc:BaseUnit kg=\"1\" m=\"2\" s=\"-2\"/>" in text
+
+
+def test_round_trip_faults_become_fault_blocks(tmp_path, fmu_dir):
+    sc, out, rep = _export("nas_multifault.toml", tmp_path, fmu_dir)
+    back = load_ssp(out)
+    blocks = {f"fault_effectiveness_{a}": f"effectiveness_{a}" for a in "pqr"}
+    assert rep.fault_blocks == blocks
+    assert list(back.components) == list(sc.components) + list(blocks)
+    conns = {str(c) for c in back.connections}
+    for a in "pqr":
+        assert f"attitude.tau_{a} -> plant.tau_{a}" not in conns
+        assert f"attitude.tau_{a} -> fault_effectiveness_{a}.u" in conns
+        assert f"fault_effectiveness_{a}.y -> plant.tau_{a}" in conns
+        assert back.components[f"fault_effectiveness_{a}"].parameters == {
+            "n_events": 3, "k0": 1.0, "b0": 0.0, "t1": 2.0, "k1": 0.7, "b1": 0.0,
+            "t2": 5.0, "k2": 0.4, "b2": 0.0, "t3": 8.0, "k3": 0.1, "b3": 0.0}
+    faulted = {f"attitude.tau_{a} -> plant.tau_{a}" for a in "pqr"}
+    assert {str(c) for c in sc.connections} - faulted <= conns
+    assert len(back.connections) == len(sc.connections) + 3
+
+
+def test_validate_accepts_the_exported_package(tmp_path, fmu_dir):
+    from uavcosim.cmd_validate import validate
+
+    _, out, _ = _export("nas_fault10.toml", tmp_path, fmu_dir)
+    problems, system = validate(out, fmu_dir, coupling="jacobi", build=False)
+    assert system is not None and not [p for p in problems if p.severity == "error"]
+    assert system.components["fault_effectiveness_p"].feedthrough
+
+
+def test_multi_rate_component_gets_a_step_size_hint(tmp_path, fmu_dir):
+    _, out, _ = _export("nas_fault10.toml", tmp_path, fmu_dir, steps={"plant": 0.01})
+    with zipfile.ZipFile(out) as z:
+        assert 'osp:StepSizeHint value="0.01"' in z.read("SystemStructure.ssd").decode()
+    back = load_ssp(out)
+    assert back.components["plant"].step == 0.01
+    assert back.components["fault_effectiveness_p"].step == 0.01  # runs at its consumer's rate
+    assert back.components["attitude"].step is None
+
+
+def _fault(type_, params=None, start=None, end=None, events=()):
+    return FaultSpec("f", "a.y -> b.u", VarRef("b", "u"), VarRef("a", "y"), type_, dict(params or {}),
+                     start, end, list(events), 0, 0)
+
+
+def test_fault_block_parameters_from_windows_and_events():
+    assert fault_block_parameters(_fault("gain", {"k": 0.1}), "w") == {"n_events": 0, "k0": 0.1, "b0": 0.0}
+    assert fault_block_parameters(_fault("gain", {"k": 0.1}, start=5.0, end=15.0), "w") == {
+        "n_events": 2, "k0": 1.0, "b0": 0.0, "t1": 5.0, "k1": 0.1, "b1": 0.0, "t2": 15.0, "k2": 1.0, "b2": 0.0}
+    ev = [FaultEventSpec(1.0, True, {"b": 0.5}), FaultEventSpec(2.0, False, {}), FaultEventSpec(3.0, True, {})]
+    assert fault_block_parameters(_fault("bias", {"b": 0.0}, events=ev), "w") == {
+        "n_events": 3, "k0": 1.0, "b0": 0.0, "t1": 1.0, "k1": 1.0, "b1": 0.5,
+        "t2": 2.0, "k2": 1.0, "b2": 0.0, "t3": 3.0, "k3": 1.0, "b3": 0.5}  # parameters persist over events
+
+
+def test_unrepresentable_faults_are_refused():
+    with pytest.raises(InputError, match="type 'stuck'.*only 'gain' and 'bias'"):
+        fault_block_parameters(_fault("stuck"), "w")
+    ev = [FaultEventSpec(float(t), True, {"k": 0.5}) for t in range(5)]
+    with pytest.raises(InputError, match="5 events; the FaultBlock FMU takes at most 4"):
+        fault_block_parameters(_fault("gain", events=ev), "w")
+
+
+def test_export_refuses_fault_on_a_signal_with_another_unit(tmp_path, fmu_dir):
+    sc = load_scenario(PAPER / "nas_nominal.toml")
+    sc.faults.append(FaultSpec("thr", "position.thrust -> plant.thrust", VarRef("plant", "thrust"),
+                               VarRef("position", "thrust"), "gain", {"k": 0.5}, None, None, [], 0, 0))
+    with pytest.raises(InputError, match="in 'N'; the FaultBlock FMU is declared in 'N.m'"):
+        export_ssp(sc, tmp_path / "x.ssp", fmu_dir)
+
+
+def test_reading_bad_packages(tmp_path):
+    bad = tmp_path / "bad.ssp"
+    bad.write_text("not a zip")
+    with pytest.raises(InputError, match="not an SSP package"):
+        parse_ssp(bad)
+    nostop = tmp_path / "nostop.ssp"
+    with zipfile.ZipFile(nostop, "w") as z:
+        z.writestr("SystemStructure.ssd", '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
+                   'SystemStructureDescription" version="1.0" name="s"><ssd:System name="s"><ssd:Elements>'
+                   '<ssd:Component name="a" source="resources/a.fmu"/></ssd:Elements></ssd:System>'
+                   '</ssd:SystemStructureDescription>')
+    sc, problems = parse_ssp(nostop)
+    assert sc is None
+    text = "\n".join(str(p) for p in problems)
+    assert "source 'resources/a.fmu' is not in the package" in text
+    assert "no stopTime" in text and "no osp:FixedStepAlgorithm" in text

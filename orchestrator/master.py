@@ -172,7 +172,7 @@ class _Comp:
         "name", "inst", "cm", "ratio", "H", "ft", "c", "set_real", "get_real", "do_step",
         "in_vr", "in_buf", "n_in", "in_src", "in_dst", "faulted", "out_vr", "out_buf", "n_out",
         "out_lo", "out_hi", "next_lo", "next_hi", "extra_vr", "extra_buf", "n_extra", "slow",
-        "fmu_time", "calls",
+        "fmu_time", "calls", "b_set", "b_get", "b_step", "cv", "n_in_c", "n_out_c", "n_extra_c", "H_c",
     )
 
 
@@ -315,6 +315,8 @@ class Master:
             progress = self.progress
             prog_every = max(1, N // 200)
             take = np.take
+            t_c = self._t_c = ctypes.c_double(0.0)
+            ONE = self._ONE = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
             pc = _time.perf_counter
             loop_t0 = self._loop_t0 = pc()
             nb = 0
@@ -336,17 +338,19 @@ class Master:
                             sig[cp.in_dst] = sig[cp.in_src]
                             for j, src, apply in cp.faulted:
                                 sig[j] = apply(k, t, sig.item(src))
-                        if cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf) > 1:
-                            raise cp.inst.fail("fmi2SetReal (inputs)", cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf), t)
-                    code = cp.do_step(cp.c, t, cp.H, 1)
+                        code = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
+                        if code > 1:
+                            raise cp.inst.fail("fmi2SetReal (inputs)", code, t)
+                    t_c.value = t
+                    code = cp.b_step(cp.cv, t_c, cp.H_c, ONE)
                     if code > 1:
                         raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", code, t)
                     if cp.n_out:
-                        code = cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf)
+                        code = cp.b_get(cp.cv, cp.out_vr, cp.n_out_c, cp.out_buf)
                         if code > 1:
                             raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
                     if cp.n_extra:
-                        code = cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf)
+                        code = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
                         if code > 1:
                             raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
                 if k % rec_every == 0:
@@ -433,24 +437,26 @@ class Master:
             if transfer:
                 self._transfer(cp, sig, k, t)
             a = pc()
-            st = cp.set_real(cp.c, cp.in_vr, cp.n_in, cp.in_buf)
+            st = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
             cp.fmu_time[0] += pc() - a
             if st > 1:
                 raise cp.inst.fail("fmi2SetReal (inputs)", st, t)
+        t_c = self._t_c
         a = pc()
-        st = cp.do_step(cp.c, t, cp.H, 1)
+        t_c.value = t
+        st = cp.b_step(cp.cv, t_c, cp.H_c, self._ONE)
         cp.fmu_time[1] += pc() - a
         if st > 1:
             raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", st, t)
         if cp.n_out:
             a = pc()
-            st = cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf)
+            st = cp.b_get(cp.cv, cp.out_vr, cp.n_out_c, cp.out_buf)
             cp.fmu_time[2] += pc() - a
             if st > 1:
                 raise cp.inst.fail("fmi2GetReal (outputs)", st, t + cp.H)
         if cp.n_extra:
             a = pc()
-            st = cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf)
+            st = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
             cp.fmu_time[2] += pc() - a
             if st > 1:
                 raise cp.inst.fail("fmi2GetReal (recorded variables)", st, t + cp.H)
@@ -556,6 +562,8 @@ class Master:
             cp.ratio, cp.H, cp.ft = cm.ratio, cm.ratio * h, cm.feedthrough
             cp.c = inst.c
             cp.set_real, cp.get_real, cp.do_step = inst.raw_set_real, inst.raw_get_real, inst.raw_do_step
+            cp.b_set, cp.b_get, cp.b_step, cp.cv = inst.bare_set_real, inst.bare_get_real, inst.bare_do_step, inst.c_obj
+            cp.H_c = ctypes.c_double(cm.ratio * h)
             cp.n_out = len(outs)
             cp.out_vr = (ctypes.c_uint * max(1, len(outs)))(*[v.vr for v in outs])
             cp.out_lo, cp.out_hi, cp.next_lo, cp.next_hi = lo, hi, nlo, nhi
@@ -584,6 +592,7 @@ class Master:
             cp.extra_buf = view(slot[(name, ex[0].name, "extra")] if ex else 0, len(ex))
             cp.fmu_time = [0.0, 0.0, 0.0]
             cp.calls = 0
+            cp.n_in_c, cp.n_out_c, cp.n_extra_c = ctypes.c_size_t(cp.n_in), ctypes.c_size_t(cp.n_out), ctypes.c_size_t(cp.n_extra)
             comps[name] = cp
         self._slot = slot
         self._producer = {i: comp for (comp, _v, kind), i in slot.items() if kind == "out"}

@@ -390,6 +390,13 @@ def extracted(path: Path) -> Path:
     return d
 
 
+def _bare(fn):
+    """A ctypes function at the address of ``fn`` returning c_int, without argument conversion."""
+    f = ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(fn, ctypes.c_void_p).value)
+    f.argtypes = None
+    return f
+
+
 class Instance:
     """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
 
@@ -458,6 +465,13 @@ class Instance:
         self.raw_set_real = f["fmi2SetReal"]
         self.raw_get_real = f["fmi2GetReal"]
         self.raw_do_step = f["fmi2DoStep"]
+        # the same entry points without argtypes, for the hot loop: callers pass ready ctypes
+        # objects (c_void_p component, c_size_t counts, c_double times), which saves the per-call
+        # argument conversion (about 0.5 us per call)
+        self.bare_set_real = _bare(self.raw_set_real)
+        self.bare_get_real = _bare(self.raw_get_real)
+        self.bare_do_step = _bare(self.raw_do_step)
+        self.c_obj = ctypes.c_void_p(self.c)
 
     # -- error reporting
 

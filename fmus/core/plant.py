@@ -75,15 +75,15 @@ def state_derivative(state: tuple, t: float, thrust: float, tau: tuple, Omega: f
 
 def rk4_step(state: tuple, t: float, h: float, thrust: float, tau: tuple, Omega: float, P: PlantParams) -> tuple:
     """One classical Runge-Kutta (4th order) step of length h (s) with inputs held."""
-    k1 = state_derivative(state, t, thrust, tau, Omega, P)
-    s2 = tuple(s + 0.5 * h * k for s, k in zip(state, k1))
-    k2 = state_derivative(s2, t + 0.5 * h, thrust, tau, Omega, P)
-    s3 = tuple(s + 0.5 * h * k for s, k in zip(state, k2))
-    k3 = state_derivative(s3, t + 0.5 * h, thrust, tau, Omega, P)
-    s4 = tuple(s + h * k for s, k in zip(state, k3))
-    k4 = state_derivative(s4, t + h, thrust, tau, Omega, P)
+    # List comprehensions rather than tuple(generator): this is the hot path of every run.
+    f = state_derivative
+    hh = 0.5 * h
+    k1 = f(state, t, thrust, tau, Omega, P)
+    k2 = f([s + hh * k for s, k in zip(state, k1)], t + hh, thrust, tau, Omega, P)
+    k3 = f([s + hh * k for s, k in zip(state, k2)], t + hh, thrust, tau, Omega, P)
+    k4 = f([s + h * k for s, k in zip(state, k3)], t + h, thrust, tau, Omega, P)
     h6 = h / 6.0
-    return tuple(s + h6 * (a + 2.0 * b + 2.0 * c + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4))
+    return tuple([s + h6 * (a + 2.0 * (b + c) + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
 
 
 def substeps(step: float, max_substep: float) -> int:

@@ -32,11 +32,12 @@ def main(argv=None) -> int:
     sc = load_scenario(args.scenario)
     system = load_system(sc, args.fmu_dir)
     sim = sc.stop_time - sc.start_time
-    walls, loops, over, fmu = [], [], [], []
+    walls, cpus, loops, over, fmu = [], [], [], [], []
     for _ in range(args.repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r = Master(system, None).run()
         walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
         loops.append(r.loop_time)
         if r.status != "complete":
             print(f"run {r.status}: {r.message}", file=sys.stderr)
@@ -48,6 +49,7 @@ def main(argv=None) -> int:
     print(f"scenario        {sc.path.name}: {n} macro steps of {sc.step:g} s, {len(sc.components)} FMUs, "
           f"{len(sc.connections)} connections, {len(sc.faults)} faults")
     print(f"wall (median)   {statistics.median(walls):.3f} s   realtime factor {sim / statistics.median(walls):.1f}x (loading included)")
+    print(f"CPU (median)    {statistics.median(cpus):.3f} s   (less sensitive than wall time to other load on the machine)")
     print(f"loop (median)   {statistics.median(loops):.3f} s   realtime factor {sim / statistics.median(loops):.1f}x, "
           f"{1e6 * statistics.median(loops) / n:.1f} us per macro step")
     print(f"FMU calls       {statistics.median(fmu):.1f} us per macro step (profiled)")

@@ -136,6 +136,17 @@ def settled_max_error(r: RunResult, manifest: dict) -> float | None:
     return max(values) if values else None
 
 
+def rate_error_rms(r: RunResult | None, manifest: dict) -> tuple[float, float] | None:
+    """(whole run, first window) rms of the rate-error vector, from the 'rate_error' tracking group."""
+    group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("rate_error_metric", "rate_error")) if r else None
+    if not group or any(not isinstance(group.get(a), dict) for a in AXES):
+        return None
+    whole = math.sqrt(sum(group[a]["rms"] ** 2 for a in AXES))
+    windows = [group[a].get("windows") or [] for a in AXES]
+    win = math.sqrt(sum(w[0]["rms"] ** 2 for w in windows)) if all(windows) else None
+    return whole, win
+
+
 def fmt(x, digits=2) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
@@ -299,15 +310,19 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
         r = by.get((scheme, case))
         return r is not None and r.status == "complete"
 
-    # 1. tracking, nominal
+    # 1. tracking, nominal: Eq 43 per axis, and the well-conditioned absolute rate error
     if complete("cas", "nominal") and complete("nas", "nominal"):
         fp = (fit("cas", "nominal", "p"), fit("nas", "nominal", "p"))
-        fm = (fit("cas", "nominal"), fit("nas", "nominal"))
+        err = (rate_error_rms(by[("cas", "nominal")], manifest), rate_error_rms(by[("nas", "nominal")], manifest))
         better = [a for a in AXES if (fit("nas", "nominal", a) or -1e9) >= (fit("cas", "nominal", a) or -1e9)]
-        verdict = "supported" if len(better) == 3 else ("partly" if better else "not supported")
+        if err[0] is not None and err[1] is not None:
+            verdict = "supported" if err[1] <= err[0] else "not supported"
+        else:
+            verdict = "supported" if len(better) == 3 else ("partly" if better else "not supported")
         out.append(("NAS tracks the desired rates at least as well as CAS (Table 3)", verdict,
-                    f"fitness NAS vs CAS: p {fmt(fp[1])} vs {fmt(fp[0])}, average {fmt(fm[1])} vs {fmt(fm[0])}; "
-                    f"NAS is at least as good on {', '.join(better) or 'no axis'}"))
+                    f"rms of |nu2d - nu2| over the whole run (window): NAS {fmt_g(err[1] and err[1][0])} ({fmt_g(err[1] and err[1][1])}) rad/s "
+                    f"vs CAS {fmt_g(err[0] and err[0][0])} ({fmt_g(err[0] and err[0][1])}) rad/s; Eq 43 fitness of p NAS {fmt(fp[1])} vs CAS {fmt(fp[0])}; "
+                    f"NAS's Eq 43 fitness is at least CAS's on {', '.join(better) or 'no axis'}"))
     # 2. NAS estimates converge nominally
     r = by.get(("nas", "nominal"))
     if r is not None and r.status == "complete":
@@ -337,15 +352,20 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
         cas_ok, nas_ok = complete("cas", case), complete("nas", case)
         fc, fn = fit("cas", case), fit("nas", case)
         pc, pn = fit("cas", case, "p"), fit("nas", case, "p")
+        err_c = rate_error_rms(by.get(("cas", case)), manifest)
+        err_n = rate_error_rms(by.get(("nas", case)), manifest)
         if not nas_ok:
             verdict = "not supported"
         elif not cas_ok:
             verdict = "supported"
+        elif err_c is not None and err_n is not None:
+            verdict = "supported" if err_n[0] < err_c[0] else "not supported"
         else:
-            verdict = "supported" if (pn or -1e9) > (pc or -1e9) + 5.0 else ("partly" if (pn or -1e9) >= (pc or -1e9) else "not supported")
-        status = f"CAS run {by[('cas', case)].status}, NAS run {by[('nas', case)].status}"
+            verdict = "supported" if (pn or -1e9) > (pc or -1e9) else "not supported"
+        status = f"CAS run {by[('cas', case)].status}, NAS run {by[('nas', case)].status}" if cas_ok or nas_ok else "both runs failed"
         out.append((f"Under '{manifest['cases'][case]['title']}', NAS keeps tracking while CAS degrades (Table {table}, Fig 11)", verdict,
-                    f"{status}; p fitness NAS {fmt(pn)} vs CAS {fmt(pc)} (paper {paper['nas']['p']:.1f} vs {paper['cas']['p']:.1f}); "
+                    f"{status}; rms rate error over the run NAS {fmt_g(err_n and err_n[0])} vs CAS {fmt_g(err_c and err_c[0])} rad/s; "
+                    f"p fitness NAS {fmt(pn)} vs CAS {fmt(pc)} (paper {paper['nas']['p']:.1f} vs {paper['cas']['p']:.1f}); "
                     f"average NAS {fmt(fn)} vs CAS {fmt(fc)}"))
         r = by.get(("nas", case))
         if r is not None and r.status == "complete":

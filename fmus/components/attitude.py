@@ -84,7 +84,6 @@ class AttitudeController(UavComponent):
 
     def _control(self, t: float, T: float):
         """Compute and publish the outputs at t; return what _advance needs."""
-        self.require_finite(*INPUT_NAMES)
         try:
             check_not_singular(self.theta)
         except ValueError as exc:

@@ -56,6 +56,9 @@ What this base therefore does
   (:func:`_compensate_wrapper_release`), so the process survives and the instance can still be
   terminated and freed. Our logged error carries the explanation (the wrapper's own fatal line
   then says "unknown error"). The same applies to an invalid value reference in get/set calls.
+* A NaN or infinite value set through ``fmi2SetReal`` is remembered by ``set_real``; the next
+  ``do_step`` (or ``exit_initialization_mode``) fails naming the variable and its value, so
+  components do not check their inputs themselves on the hot path.
 * Importers must instantiate with ``loggingOn=True`` to see any message.
 
 The hot path (``do_step``, ``get_real``/``set_real``) does no reflection and no logging.
@@ -171,6 +174,9 @@ class UavComponent(Fmi2Slave):
         self._int_settable: dict[int, str] = self._int_names
         self._initialized = False
         self._failure: Optional[str] = None
+        # Non-finite values set through FMI, name -> value: checked once per step/initialisation
+        # here, so components need no per-input checks on their hot path.
+        self._nonfinite: dict[str, float] = {}
         self.start_time = 0.0  # set by fmi2SetupExperiment
         # pythonfmu's C++ wrapper passes its logger handle; plain Python instantiation does not.
         self._in_wrapper = "logger" in kwargs
@@ -303,6 +309,7 @@ class UavComponent(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
+            self._check_nonfinite()
             self.check_parameters()
             self.compute_outputs()
         except BaseException as exc:  # noqa: BLE001 -- every failure must become a message
@@ -321,6 +328,8 @@ class UavComponent(Fmi2Slave):
                             f"({self._failure}); reset or free it")
             return False
         try:
+            if self._nonfinite:
+                self._check_nonfinite()
             self.step(current_time, step_size)
         except BaseException as exc:  # noqa: BLE001 -- an escaping exception means fmi2Fatal/crash
             self._record_failure("step", current_time, exc)
@@ -345,12 +354,23 @@ class UavComponent(Fmi2Slave):
     def set_real(self, vrs, values):
         d = self.__dict__
         names = self._real_settable
+        isfinite = math.isfinite
         for vr, value in zip(vrs, values):
             name = names.get(vr)
             if name is None:
                 self._refuse_set("set_real", "Real", vr, value)
             else:
                 d[name] = value
+                if not isfinite(value):
+                    self._nonfinite[name] = value
+                elif self._nonfinite:
+                    self._nonfinite.pop(name, None)
+
+    def _check_nonfinite(self) -> None:
+        """Fail naming the first variable set to NaN or +-inf (and still holding it)."""
+        for name, value in self._nonfinite.items():
+            kind = self._by_name[name].causality
+            raise ComponentError(f"{kind} {name} is not finite: {value!r}")
 
     def get_integer(self, vrs):
         d = self.__dict__

@@ -104,7 +104,6 @@ class QuadrotorPlant(UavComponent):
         self._apply_inputs()
 
     def _apply_inputs(self) -> tuple:
-        self.require_finite("thrust", "tau_p", "tau_q", "tau_r")
         tau = (self.tau_p, self.tau_q, self.tau_r)
         forces = forces_from_commands(self.thrust, *tau, l=self.l, d=self.d)
         self.f1, self.f2, self.f3, self.f4 = forces

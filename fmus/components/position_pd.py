@@ -51,7 +51,6 @@ class PositionPD(UavComponent):
         self.require_finite("g", "k_t", "Kp_x", "Kp_y", "Kp_z", "Kd_x", "Kd_y", "Kd_z")
 
     def compute_outputs(self) -> None:
-        self.require_finite(*INPUT_NAMES)
         self.thrust, self.phi_ref, self.theta_ref, self.psi_ref = position_pd(
             pos_ref=(self.x_ref, self.y_ref, self.z_ref),
             vel_ref=(self.vx_ref, self.vy_ref, self.vz_ref),

@@ -324,6 +324,20 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
                 if steps is not None and int(steps) % cons.ratio:
                     problems.append(Problem("error", f"{sc.where('faults', f.index, 'steps')}: the consumer '{cons.name}' samples every {cons.ratio} macro steps; a delay of {int(steps)} steps is not a multiple of that"))
 
+    # times outside the run: legal, but probably not what was meant
+    t0, tf = sc.start_time, sc.stop_time
+    for f in sc.faults:
+        times = [("start", f.start), ("end", f.end)] + [(f"events[{j}].t", e.time) for j, e in enumerate(f.events)]
+        for key, t in times:
+            if t is not None and not (t0 <= t <= tf):
+                problems.append(Problem("warning", f"{sc.where('faults', f.index, *key.split('.'))}: t = {t:g} s is outside the run [{t0:g}, {tf:g}] s"))
+    for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking)):
+        for j, g in enumerate(group):
+            wins = [g.window] if kind == "fitness" else (g.windows or [])
+            for w in wins:
+                if w is not None and (w[0] < t0 - 1e-12 or w[1] > tf + 1e-12):
+                    problems.append(Problem("warning", f"{sc.where('metrics', kind, j)}: window [{w[0]:g}, {w[1]:g}] s is not inside the run [{t0:g}, {tf:g}] s"))
+
     # record, metrics, plots
     rec = sc.record
     for tab, items in (("variables", rec.variables or []), ("add", rec.add)):

@@ -106,3 +106,22 @@ def test_missing_builtin_without_hook_says_build_first(tmp_path, monkeypatch, ca
     rc = main(["run", str(_bare_scenario(tmp_path)), "--fmu-dir", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert rc == 2 and "run `uavcosim build` first" in err and "Source" in err
+
+
+def test_progress_lines_on_a_pipe():
+    import io
+
+    from uavcosim.progress import Progress
+
+    buf = io.StringIO()
+    p = Progress("x", stream=buf)
+    p.LONG_S = -1.0
+    for k in range(0, 101):
+        p(k, 100)
+    p.close()
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 11 and lines[0].startswith("x 0%") and lines[-1].startswith("x 100%")
+    quiet = io.StringIO()
+    q = Progress("x", stream=quiet, enabled=False)
+    q(50, 100)
+    assert quiet.getvalue() == ""

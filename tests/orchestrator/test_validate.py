@@ -157,3 +157,19 @@ def test_validate_several_files(write_scenario, tmp_path, capsys):
     rc = main(["validate", str(good), str(bad)])
     out = capsys.readouterr().out
     assert rc == 1 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
+
+
+def test_times_outside_the_run_are_warnings(write_scenario):
+    p = write_scenario(GOOD + """
+[[faults]]
+target = "b.u"
+type = "gain"
+start = 0.5
+[[metrics.fitness]]
+window = [0.05, 0.2]
+pairs = { y = ["a.y", "b.y"] }
+""")
+    errs, warns = errors(p)
+    assert errs == []
+    assert any("faults[0].start" in w and "outside the run" in w for w in warns), warns
+    assert any("metrics.fitness[0]" in w and "not inside the run" in w for w in warns), warns

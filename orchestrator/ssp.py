@@ -82,6 +82,7 @@ SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
 XML_TYPES = ("Real", "Integer", "Boolean", "String")
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -325,10 +326,12 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(SSD_NAME, ssd)
+        # fixed member dates: the same system gives the same bytes (and reuses one extraction in _extract)
+        with zipfile.ZipFile(tmp, "w") as z:
+            z.writestr(zipfile.ZipInfo(SSD_NAME, _ZIP_DATE), ssd, compress_type=zipfile.ZIP_DEFLATED)
             for comp in comps.values():
-                z.write(comp.fmu, f"resources/{comp.name}.fmu", compress_type=zipfile.ZIP_STORED)
+                z.writestr(zipfile.ZipInfo(f"resources/{comp.name}.fmu", _ZIP_DATE), comp.fmu.read_bytes(),
+                           compress_type=zipfile.ZIP_STORED)
         os.replace(tmp, out)
     finally:
         if tmp.exists():

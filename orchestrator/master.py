@@ -130,6 +130,14 @@ def init_order(names: list[str], conns: list[tuple[str, str, bool, str, int]]):
     return toposort(names, hard, soft)
 
 
+NUMERIC = ("Real", "Integer", "Enumeration", "Boolean")
+
+
+def _group(type_: str) -> str:
+    """Real | Integer (Integer and Enumeration travel as fmi2Integer) | Boolean."""
+    return "Integer" if type_ in ("Integer", "Enumeration") else type_
+
+
 def time_at(t0: float, h: float, k: int) -> float:
     """The k-th communication point (computed, never accumulated)."""
     return t0 + k * h
@@ -172,7 +180,7 @@ class _Comp:
         "name", "inst", "cm", "ratio", "H", "ft", "c", "set_real", "get_real", "do_step",
         "in_vr", "in_buf", "n_in", "in_src", "in_dst", "faulted", "out_vr", "out_buf", "n_out",
         "out_lo", "out_hi", "next_lo", "next_hi", "extra_vr", "extra_buf", "n_extra", "slow",
-        "fmu_time", "calls", "b_set", "b_get", "b_step", "cv", "n_in_c", "n_out_c", "n_extra_c", "H_c",
+        "fmu_time", "calls", "n_in_real", "io_in", "io_out", "in_vars", "b_set", "b_get", "b_step", "cv", "n_in_c", "n_out_c", "n_extra_c", "H_c",
     )
 
 
@@ -216,8 +224,8 @@ class Master:
         for c in sc.connections:
             cs, vs = sys_.var(c.src)
             cd, vd = sys_.var(c.dst)
-            if vs.type != "Real" or vd.type != "Real":
-                raise RunError(f"{sc.where('connections', c.index)}: only Real connections are supported by the master; '{c}' is {vs.type}")
+            if vs.type not in NUMERIC or vd.type not in NUMERIC or _group(vs.type) != _group(vd.type):
+                raise RunError(f"{sc.where('connections', c.index)}: '{c}' connects {vs.type} to {vd.type}; the master connects Real, Integer/Enumeration and Boolean variables of the same kind")
             self.conns.append((c, cs, vs, cd, vd))
         gs = [(cs.name, cd.name, cs.feedthrough, c.text.strip(), c.index) for c, cs, vs, cd, vd in self.conns]
         ini = [(cs.name, cd.name, cd.feedthrough, c.text.strip(), c.index) for c, cs, vs, cd, vd in self.conns]
@@ -338,9 +346,12 @@ class Master:
                             sig[cp.in_dst] = sig[cp.in_src]
                             for j, src, apply in cp.faulted:
                                 sig[j] = apply(k, t, sig.item(src))
-                        code = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
-                        if code > 1:
-                            raise cp.inst.fail("fmi2SetReal (inputs)", code, t)
+                        if cp.n_in_real:
+                            code = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
+                            if code > 1:
+                                raise cp.inst.fail("fmi2SetReal (inputs)", code, t)
+                        if cp.io_in:
+                            self._set_io(cp, sig, t)
                     t_c.value = t
                     code = cp.b_step(cp.cv, t_c, cp.H_c, ONE)
                     if code > 1:
@@ -349,6 +360,8 @@ class Master:
                         code = cp.b_get(cp.cv, cp.out_vr, cp.n_out_c, cp.out_buf)
                         if code > 1:
                             raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
+                    if cp.io_out:
+                        self._get_io(cp, sig, t + cp.H)
                     if cp.n_extra:
                         code = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
                         if code > 1:
@@ -431,13 +444,33 @@ class Master:
         for j, src, apply in cp.faulted:
             sig[j] = apply(k, t, sig.item(src))
 
+    @staticmethod
+    def _set_io(cp: _Comp, sig, t: float) -> None:
+        """Integer/Boolean inputs: slots in sig -> c_int buffers -> fmi2SetInteger/fmi2SetBoolean."""
+        for fn, vr, n, buf, arr, lo, hi in cp.io_in:
+            arr[:] = sig[lo:hi]
+            code = fn(cp.cv, vr, n, buf)
+            if code > 1:
+                raise cp.inst.fail("fmi2SetInteger/fmi2SetBoolean (inputs)", code, t)
+
+    @staticmethod
+    def _get_io(cp: _Comp, sig, t: float) -> None:
+        """Integer/Boolean outputs: fmi2GetInteger/fmi2GetBoolean -> c_int buffers -> slots in sig."""
+        for fn, vr, n, buf, arr, lo, hi in cp.io_out:
+            code = fn(cp.cv, vr, n, buf)
+            if code > 1:
+                raise cp.inst.fail("fmi2GetInteger/fmi2GetBoolean (outputs)", code, t)
+            sig[lo:hi] = arr
+
     def _step_profiled(self, cp: _Comp, sig, k, t, transfer: bool) -> None:
         pc = _time.perf_counter
         if cp.n_in:
             if transfer:
                 self._transfer(cp, sig, k, t)
             a = pc()
-            st = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
+            st = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf) if cp.n_in_real else 0
+            if cp.io_in:
+                self._set_io(cp, sig, t)
             cp.fmu_time[0] += pc() - a
             if st > 1:
                 raise cp.inst.fail("fmi2SetReal (inputs)", st, t)
@@ -454,6 +487,10 @@ class Master:
             cp.fmu_time[2] += pc() - a
             if st > 1:
                 raise cp.inst.fail("fmi2GetReal (outputs)", st, t + cp.H)
+        if cp.io_out:
+            a = pc()
+            self._get_io(cp, sig, t + cp.H)
+            cp.fmu_time[2] += pc() - a
         if cp.n_extra:
             a = pc()
             st = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
@@ -489,11 +526,14 @@ class Master:
         layout = {}
         connected_in: dict[str, list[Var]] = {name: [] for name in sc.components}
         src_of: dict[tuple[str, str], tuple[str, Var]] = {}
+        rank = {"Real": 0, "Integer": 1, "Boolean": 2}
         for c, cs, vs, cd, vd in self.conns:
             connected_in[cd.name].append(vd)
             src_of[(cd.name, vd.name)] = (cs.name, vs)
+        for name in connected_in:  # Real inputs first (one contiguous fmi2SetReal buffer), then Integer, Boolean
+            connected_in[name].sort(key=lambda v: rank[_group(v.type)])
         for name, cm in sys_.components.items():
-            outs = [v for v in cm.by_causality("output") if v.type == "Real"]
+            outs = sorted((v for v in cm.by_causality("output") if v.type in NUMERIC), key=lambda v: rank[_group(v.type)])
             lo = n
             for v in outs:
                 slot[(name, v.name, "out")] = n
@@ -519,7 +559,7 @@ class Master:
         for col in rec_names:
             cm, v = sys_.var(col)
             resolved.append((col, cm, v))
-            if v.type == "Real" and (cm.name, v.name, "out") not in slot and (cm.name, v.name, "in") not in slot:
+            if v.type == "Real" and not any((cm.name, v.name, kind) in slot for kind in ("out", "in")):
                 if v not in extra[cm.name]:
                     extra[cm.name].append(v)
         for name in sc.components:
@@ -530,13 +570,11 @@ class Master:
         rec_idx: list[int] = []
         slow_cols: list[tuple[str, Instance, Var]] = []
         for col, cm, v in resolved:
-            if v.type != "Real":
+            kinds = [kind for kind in ("out", "in", "extra") if (cm.name, v.name, kind) in slot]
+            if not kinds:  # a non-Real variable that is neither a numeric output nor a connected input
                 slow_cols.append((col, insts[cm.name], v))
                 continue
-            for kind in ("out", "in", "extra"):
-                if (cm.name, v.name, kind) in slot:
-                    rec_idx.append(slot[(cm.name, v.name, kind)])
-                    break
+            rec_idx.append(slot[(cm.name, v.name, kinds[0])])
             columns.append(col)
         slow_rec: list[tuple[int, tuple[Instance, Var]]] = []
         for col, inst, v in slow_cols:
@@ -564,13 +602,30 @@ class Master:
             cp.set_real, cp.get_real, cp.do_step = inst.raw_set_real, inst.raw_get_real, inst.raw_do_step
             cp.b_set, cp.b_get, cp.b_step, cp.cv = inst.bare_set_real, inst.bare_get_real, inst.bare_do_step, inst.c_obj
             cp.H_c = ctypes.c_double(cm.ratio * h)
-            cp.n_out = len(outs)
-            cp.out_vr = (ctypes.c_uint * max(1, len(outs)))(*[v.vr for v in outs])
+            routs = [v for v in outs if v.type == "Real"]
+            rins = [v for v in ins if v.type == "Real"]
+            cp.n_out = len(routs)
+            cp.out_vr = (ctypes.c_uint * max(1, len(routs)))(*[v.vr for v in routs])
             cp.out_lo, cp.out_hi, cp.next_lo, cp.next_hi = lo, hi, nlo, nhi
-            cp.out_buf = view(lo if cm.feedthrough else nlo, len(outs))
+            olo = lo if cm.feedthrough else nlo
+            cp.out_buf = view(olo, len(routs))
             cp.n_in = len(ins)
-            cp.in_vr = (ctypes.c_uint * max(1, len(ins)))(*[v.vr for v in ins])
-            cp.in_buf = view(ilo, len(ins))
+            cp.n_in_real = len(rins)
+            cp.in_vr = (ctypes.c_uint * max(1, len(rins)))(*[v.vr for v in rins])
+            cp.in_buf = view(ilo, len(rins))
+            # Integer/Boolean variables: their own c_int buffers, copied to/from their slots in sig
+            cp.io_out, cp.io_in = [], []
+            for grp, getter, setter in (("Integer", "fmi2GetInteger", "fmi2SetInteger"), ("Boolean", "fmi2GetBoolean", "fmi2SetBoolean")):
+                go = [i for i, v in enumerate(outs) if _group(v.type) == grp]
+                if go:
+                    buf = (ctypes.c_int * len(go))()
+                    cp.io_out.append((inst.bare(getter), (ctypes.c_uint * len(go))(*[outs[i].vr for i in go]), ctypes.c_size_t(len(go)),
+                                      buf, np.ctypeslib.as_array(buf), olo + go[0], olo + go[-1] + 1))
+                gi = [i for i, v in enumerate(ins) if _group(v.type) == grp]
+                if gi:
+                    buf = (ctypes.c_int * len(gi))()
+                    cp.io_in.append((inst.bare(setter), (ctypes.c_uint * len(gi))(*[ins[i].vr for i in gi]), ctypes.c_size_t(len(gi)),
+                                     buf, np.ctypeslib.as_array(buf), ilo + gi[0], ilo + gi[-1] + 1))
             src, dst, faulted = [], [], []
             for v in ins:
                 sname, sv = src_of[(name, v.name)]
@@ -583,6 +638,7 @@ class Master:
                     objs = [_faults.from_spec(f, sc.start_time, h, cm.ratio, target=f"{name}.{v.role}") for f in fl]
                     fault_objs += objs
                     faulted.append((d, s, objs[0].apply if len(objs) == 1 else _faults.FaultChain(objs).apply))
+            cp.in_vars = list(ins)
             cp.in_src = np.array(src, dtype=np.intp)
             cp.in_dst = np.array(dst, dtype=np.intp)
             cp.faulted = faulted
@@ -592,7 +648,7 @@ class Master:
             cp.extra_buf = view(slot[(name, ex[0].name, "extra")] if ex else 0, len(ex))
             cp.fmu_time = [0.0, 0.0, 0.0]
             cp.calls = 0
-            cp.n_in_c, cp.n_out_c, cp.n_extra_c = ctypes.c_size_t(cp.n_in), ctypes.c_size_t(cp.n_out), ctypes.c_size_t(cp.n_extra)
+            cp.n_in_c, cp.n_out_c, cp.n_extra_c = ctypes.c_size_t(cp.n_in_real), ctypes.c_size_t(cp.n_out), ctypes.c_size_t(cp.n_extra)
             comps[name] = cp
         self._slot = slot
         self._producer = {i: comp for (comp, _v, kind), i in slot.items() if kind == "out"}
@@ -604,7 +660,7 @@ class Master:
         names: list[str] = []
         if sc.record.variables is None:
             for name, cm in sys_.components.items():
-                names += [f"{name}.{v.role}" for v in cm.by_causality("output") if v.type == "Real"]
+                names += [f"{name}.{v.role}" for v in cm.by_causality("output") if v.type in NUMERIC]
         else:
             names += [sys_.column(x) for x in sc.record.variables]
         names += [sys_.column(x) for x in sc.record.add]
@@ -644,31 +700,23 @@ class Master:
         for name in self.init_order:
             cp, inst = comps[name], insts[name]
             inst.phase = "initialisation"
-            if cp.n_in:
-                # inputs from already-initialised producers; the others keep their start values
-                keep = []
-                for j, (s, d) in enumerate(zip(cp.in_src, cp.in_dst)):
-                    prod = self._producer_of_slot(int(s))
-                    if prod in done:
-                        sig[d] = sig[s]
-                        keep.append(j)
-                if keep:
-                    vr = (ctypes.c_uint * len(keep))(*[cp.in_vr[j] for j in keep])
-                    vals = (ctypes.c_double * len(keep))(*[float(sig[cp.in_dst[j]]) for j in keep])
-                    inst.check(cp.set_real(cp.c, vr, len(keep), vals), "fmi2SetReal (inputs at initialisation)", t0)
-                # inputs whose producer is not ready: read the FMU's own start value for the buffer
-                for j in range(cp.n_in):
-                    if j not in keep:
-                        val = (ctypes.c_double * 1)()
-                        vr = (ctypes.c_uint * 1)(cp.in_vr[j])
-                        inst.check(cp.get_real(cp.c, vr, 1, val), "fmi2GetReal (input start value)", t0)
-                        sig[cp.in_dst[j]] = val[0]
+            # connected inputs from already-initialised producers; the others keep their start
+            # values (read back, so that the buffers and the first recorded row hold them)
+            for v, s_, d in zip(cp.in_vars, cp.in_src, cp.in_dst):
+                if self._producer_of_slot(int(s_)) in done:
+                    sig[d] = sig[s_]
+                    value = float(sig[d]) if v.type == "Real" else (bool(sig[d]) if v.type == "Boolean" else int(sig[d]))
+                    inst.set_value(v, value)
+                else:
+                    sig[d] = float(inst.get_value(v))
             inst.call("fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
             inst.phase = "after initialisation"
             if cp.n_out:
                 inst.check(cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf), "fmi2GetReal (outputs after initialisation)", t0)
-                if not cp.ft:
-                    sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
+            if cp.io_out:
+                self._get_io(cp, sig, t0)
+            if not cp.ft:
+                sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
             if cp.n_extra:
                 inst.check(cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf), "fmi2GetReal (recorded variables)", t0)
             done.add(name)

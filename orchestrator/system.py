@@ -291,8 +291,8 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
                 problems.append(Problem("error", f"{sc.where(*key)}: type mismatch: '{c.src}' is {vs.type}, '{c.dst}' is {vd.type}"))
             if vs.unit and vd.unit and vs.unit != vd.unit:
                 problems.append(Problem("error", f"{sc.where(*key)}: unit mismatch: '{c.src}' is in '{vs.unit}', '{c.dst}' is in '{vd.unit}'"))
-            if vs.type == vd.type and vs.type != "Real":
-                problems.append(Problem("error", f"{sc.where(*key)}: '{c.src}' -> '{c.dst}' is a {vs.type} connection; the master connects Real variables only"))
+            if vs.type == vd.type == "String":
+                problems.append(Problem("error", f"{sc.where(*key)}: '{c.src}' -> '{c.dst}' is a String connection; the master connects Real, Integer, Enumeration and Boolean variables only"))
             if (c.dst.component, vd.name) in driven:
                 problems.append(Problem("error", f"{sc.where(*key)}: input '{c.dst}' (FMU variable '{vd.name}') is already driven by another connection; an input can have only one source"))
             driven.add((c.dst.component, vd.name))
@@ -486,6 +486,10 @@ class Instance:
         self.bare_get_real = _bare(self.raw_get_real)
         self.bare_do_step = _bare(self.raw_do_step)
         self.c_obj = ctypes.c_void_p(self.c)
+
+    def bare(self, name: str):
+        """An FMI function of this FMU without argument conversion (see ``bare_set_real``)."""
+        return _bare(self.fmu._functions[name])
 
     # -- error reporting
 

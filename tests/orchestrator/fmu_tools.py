@@ -55,6 +55,9 @@ def build_all(dest: Path) -> dict[str, Path]:
     out["CopyN"] = patch(cpy, dest / "units_n" / "Copy.fmu", units={"u": "N", "y": "N"})
     integ = build("Integrator", raw)
     out["Integrator"] = patch(integ, dest / "Integrator.fmu", no_dependencies=True)
+    ib = build("IntBool", raw)
+    shutil.copy(ib, dest / "IntBool.fmu")
+    out["IntBool"] = dest / "IntBool.fmu"
     fixed = build("FixedStep", raw, canHandleVariableCommunicationStepSize=False)
     shutil.copy(fixed, dest / "FixedStep.fmu")
     out["FixedStep"] = dest / "FixedStep.fmu"

@@ -414,3 +414,24 @@ def test_feedthrough_override_and_explicit_order(write_scenario):
     assert r.order == ["s", "b", "a"] and r.delayed == ["a.y -> b.u"]
     assert list(r.column("b.y"))[:5] == [10, 10, 11, 12, 13]
     assert any("explicit order" in w for w in r.warnings)
+
+
+def test_integer_and_boolean_connections(write_scenario):
+    p = write_scenario("""
+    connections = ["a.n -> b.m", "a.odd -> b.flag"]
+    [simulation]
+    stop_time = 0.04
+    step = 0.01
+    [components.a]
+    fmu = "{IntBool}"
+    [components.b]
+    fmu = "{IntBool}"
+    [record]
+    add = ["b.m", "b.flag"]
+    """)
+    r = run(p)
+    assert r.status == "complete", r.message
+    assert list(r.column("a.n")) == [1, 2, 3, 4, 4]
+    assert list(r.column("a.odd")) == [1, 0, 1, 0, 0]
+    assert list(r.column("b.m"))[:4] == [1, 2, 3, 4]
+    assert list(r.column("b.echo"))[:4] == [11.0, 2.0, 13.0, 4.0]

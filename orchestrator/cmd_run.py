@@ -88,6 +88,10 @@ def run_scenario(
     system = load_system(sc, fmu_dir)
     master = Master(system, out_dir, profile=profile, progress=progress, warn=warn)
     out_dir.mkdir(parents=True, exist_ok=True)
+    from .results import FAULT_EVENTS_CSV, RESULTS_CSV
+
+    for stale in [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON] + [p.file for p in sc.plots]:
+        (out_dir / stale).unlink(missing_ok=True)  # never leave a previous run's files beside this one's
     mark_incomplete(out_dir, "run in progress (or interrupted)")
     try:
         res = master.run()

@@ -101,7 +101,8 @@ def toposort(names: list[str], hard: list[Edge], soft: list[Edge], late: set[str
     return order, broken
 
 
-def stepping_order(names: list[str], conns: list[tuple[str, str, bool, str, int]], explicit: list[str] | None = None):
+def stepping_order(names: list[str], conns: list[tuple[str, str, bool, str, int]], explicit: list[str] | None = None,
+                   feedthrough: dict[str, bool] | None = None):
     """Gauss-Seidel order. ``conns``: (producer, consumer, producer_feedthrough, label, index).
 
     Returns (order, delayed) with ``delayed`` the feedthrough connections whose consumer steps
@@ -114,7 +115,10 @@ def stepping_order(names: list[str], conns: list[tuple[str, str, bool, str, int]
         delayed = [e for e in hard if pos[e.before] > pos[e.after]]
     else:
         # non-feedthrough components step after the feedthrough ones when free to (nobody needs their new value)
-        late = {p for p, c, ft, lab, i in conns if not ft} - {p for p, c, ft, lab, i in conns if ft}
+        if feedthrough is not None:
+            late = {n for n in names if feedthrough.get(n) is False}
+        else:
+            late = {p for p, c, ft, lab, i in conns if not ft} - {p for p, c, ft, lab, i in conns if ft}
         order, delayed = toposort(names, hard, soft, late)
     delayed += [Edge(p, c, lab, i) for p, c, ft, lab, i in conns if ft and p == c]
     return order, sorted(delayed, key=lambda e: e.index)
@@ -234,7 +238,8 @@ class Master:
             # every connection from a feedthrough producer carries one macro step of delay
             self.delayed = [Edge(p, c, lab, i) for p, c, ft, lab, i in gs if ft]
         else:
-            self.order, self.delayed = stepping_order(names, gs, sc.order)
+            ft = {n: cm.feedthrough for n, cm in sys_.components.items()}
+            self.order, self.delayed = stepping_order(names, gs, sc.order, ft)
             for e in self.delayed:
                 if e.before == e.after:
                     self._warn(f"connection '{e.label}' loops a feedthrough component onto itself: it carries one macro step of delay")

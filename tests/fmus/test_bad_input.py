@@ -1,0 +1,133 @@
+"""Bad parameters and inputs get a clear answer through FMI: an error status and a log message
+naming the component, the instance, the variable and its value.
+
+pythonfmu 0.7.0 can only return fmi2Fatal from fmi2ExitInitializationMode and fmi2Discard from
+fmi2DoStep (docstring of fmus/components/base.py); fmpy raises FMICallException for both. The
+message is ours, logged at status error with category logStatusError; a Python traceback may
+appear only at category logDebug (unexpected exceptions), never as the only message.
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from _fmi import FMI_DISCARD, FMI_ERROR, FMI_FATAL, STEP, errors, set_integers
+
+SINGULAR = repr(math.pi / 2)  # '1.5707963267948966'
+
+
+def check_message(fmu, component, instance, when, *fragments):
+    """Our error message is there, at status error, naming everything; no bare traceback."""
+    ours = [m for m in errors(fmu) if m[1] == FMI_ERROR and m[2] == "logStatusError"]
+    assert ours, fmu.messages
+    text = ours[0][3]
+    assert ours[0][0] == instance
+    assert text.startswith(f"{component} instance {instance!r} at {when}: "), text
+    for fragment in fragments:
+        assert " " + fragment in text, (fragment, text)  # a whole word: "p ..." must not match "tau_p ..."
+    for m in fmu.messages:
+        if m[3].lstrip().startswith("Traceback"):
+            assert m[2] == "logDebug" and m[1] < FMI_ERROR, m  # details only, never the answer
+    return text
+
+
+def failing_init(load_fmu, path, instance, **start):
+    fmu = load_fmu(path, instance, **start)
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.exitInitializationMode()
+    assert err.value.status == FMI_FATAL
+    # The instance stays refused (and, like every other instance, is freed safely at teardown).
+    with pytest.raises(FMICallException):
+        fmu.slave.doStep(0.0, STEP)
+    return fmu
+
+
+@pytest.mark.parametrize("component, variable, value, fragment", [
+    ("QuadrotorPlant", "m", 0.0, "parameter m must be a finite number > 0, got 0.0"),
+    ("QuadrotorPlant", "m", -1.0, "parameter m must be a finite number > 0, got -1.0"),
+    ("PositionPD", "m", 0.0, "parameter m must be a finite number > 0, got 0.0"),
+    ("QuadrotorPlant", "Ix", 0.0, "parameter Ix must be a finite number > 0, got 0.0"),
+    ("AttitudeCAS", "Iy", -1.0, "parameter Iy must be a finite number > 0, got -1.0"),
+    ("AttitudeNAS", "Iy", -1.0, "parameter Iy must be a finite number > 0, got -1.0"),
+    ("QuadrotorPlant", "theta0", math.pi / 2, f"theta0: theta = {SINGULAR} rad is at the Euler singularity"),
+    ("QuadrotorPlant", "theta0", -math.pi / 2, f"theta0: theta = {-math.pi / 2!r} rad is at the Euler singularity"),
+    ("QuadrotorPlant", "k_f", 0.0, "parameter k_f must be a finite number > 0, got 0.0"),
+    ("QuadrotorPlant", "dt_internal", 0.0, "parameter dt_internal must be a finite number > 0, got 0.0"),
+    ("QuadrotorPlant", "delta", math.nan, "delta is not finite: nan"),
+    ("ReferenceTrajectory", "x_move_duration", -1.0, "parameter x_move_duration must be >= 0, got -1.0"),
+])
+def test_bad_parameter_fails_initialisation_with_a_message(built_fmus, load_fmu, component, variable, value, fragment):
+    instance = f"bad_{variable}"
+    fmu = failing_init(load_fmu, built_fmus[component], instance, **{variable: value})
+    check_message(fmu, component, instance, "initialisation", fragment)
+
+
+@pytest.mark.parametrize("component", ["AttitudeCAS", "AttitudeNAS"])
+def test_unknown_alpha_discretisation_fails_initialisation(built_fmus, load_fmu, component):
+    fmu = load_fmu(built_fmus[component], "bad_mode")
+    set_integers(fmu, alpha_discretisation=2)
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.exitInitializationMode()
+    assert err.value.status == FMI_FATAL
+    check_message(fmu, component, "bad_mode", "initialisation", "parameter alpha_discretisation must be 0 or 1, got 2")
+
+
+@pytest.mark.parametrize("component, variable, value, fragment", [
+    ("QuadrotorPlant", "thrust", math.nan, "thrust is not finite: nan"),
+    ("QuadrotorPlant", "tau_r", math.inf, "tau_r is not finite: inf"),
+    ("AttitudeCAS", "p", math.nan, "p is not finite: nan"),
+    ("AttitudeNAS", "p", math.nan, "p is not finite: nan"),
+    ("PositionPD", "x", math.nan, "x is not finite: nan"),
+    ("AttitudeCAS", "theta", math.pi / 2, f"input theta: theta = {SINGULAR} rad is at the Euler singularity"),
+    ("AttitudeNAS", "theta", math.pi / 2, f"input theta: theta = {SINGULAR} rad is at the Euler singularity"),
+])
+def test_bad_input_during_stepping_discards_the_step_with_a_message(built_fmus, load_fmu, component, variable,
+                                                                     value, fragment):
+    """A good initialisation, a good step, then the bad input: doStep(0.01, h) -> fmi2Discard."""
+    instance = f"bad_{variable}"
+    fmu = load_fmu(built_fmus[component], instance)
+    fmu.slave.exitInitializationMode()
+    fmu.slave.doStep(0.0, STEP)
+    fmu.slave.doStep(STEP, STEP)
+    assert errors(fmu) == []
+    fmu.set(**{variable: value})
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.doStep(2 * STEP, STEP)
+    assert err.value.status == FMI_DISCARD
+    check_message(fmu, component, instance, "t=0.01", fragment)
+    # Sticky: later steps are refused, saying why (the first message), even with a good input.
+    fmu.set(**{variable: 0.0})
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.doStep(3 * STEP, STEP)
+    assert err.value.status == FMI_DISCARD
+    last = fmu.messages[-1]
+    assert last[1] == FMI_ERROR and "failed earlier" in last[3] and fragment in last[3]
+
+
+@pytest.mark.parametrize("component, variable, value, fragment", [
+    ("QuadrotorPlant", "thrust", math.nan, "thrust is not finite: nan"),
+    ("AttitudeNAS", "p", math.nan, "p is not finite: nan"),
+    ("PositionPD", "x", math.nan, "x is not finite: nan"),
+    ("AttitudeCAS", "theta", math.pi / 2, f"input theta: theta = {SINGULAR} rad is at the Euler singularity"),
+])
+def test_bad_input_at_initialisation_fails_it_with_a_message(built_fmus, load_fmu, component, variable, value,
+                                                             fragment):
+    """Outputs are computed from the initial inputs, so a bad initial input is caught there."""
+    instance = f"bad_initial_{variable}"
+    fmu = failing_init(load_fmu, built_fmus[component], instance, **{variable: value})
+    check_message(fmu, component, instance, "initialisation", fragment)
+
+
+def test_plant_state_reaching_the_singularity_discards_with_a_message(built_fmus, load_fmu):
+    """theta0 = pi/2 - 1 mrad with q = 1 rad/s (no drag, no disturbance, so q stays 1): one RK4 step
+    of 1 ms evaluates the derivative at theta0 + 1 ms * 1 rad/s = pi/2, where J2 has 1/cos(theta).
+    The plant says so, naming theta and its value, instead of returning garbage."""
+    fmu = load_fmu(built_fmus["QuadrotorPlant"], "flip", theta0=math.pi / 2 - 1e-3, q0=1.0, k_r=0.0, delta=0.0)
+    fmu.slave.exitInitializationMode()
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.doStep(0.0, 1e-3)
+    assert err.value.status == FMI_DISCARD
+    check_message(fmu, "QuadrotorPlant", "flip", "t=0", "state at t = 0.0 s: theta = 1.57079632679",
+                  "rad is at the Euler singularity")

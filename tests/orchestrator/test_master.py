@@ -435,3 +435,23 @@ def test_integer_and_boolean_connections(write_scenario):
     assert list(r.column("a.odd")) == [1, 0, 1, 0, 0]
     assert list(r.column("b.m"))[:4] == [1, 2, 3, 4]
     assert list(r.column("b.echo"))[:4] == [11.0, 2.0, 13.0, 4.0]
+
+
+def test_a_million_steps_of_0_1_ms_hit_the_grid_exactly(write_scenario):
+    p = write_scenario("""
+    [simulation]
+    stop_time = 100.0
+    step = 0.0001
+    [components.s]
+    fmu = "{Source}"
+    [record]
+    interval = 0.1
+    """)
+    r = run(p)
+    assert r.status == "complete" and r.steps_done == 10**6
+    t, seen, y = r.column("time"), r.column("s.t_seen"), r.column("s.y")
+    ks = np.arange(0, 10**6 + 1, 1000)
+    assert np.array_equal(t, ks * 1e-4) and t[-1] == 100.0
+    # the FMU was called at exactly t_k = k*h (row k holds the time of the step before it)
+    assert np.array_equal(seen[1:], (ks[1:] - 1) * 1e-4)
+    assert y[-1] == 10**6

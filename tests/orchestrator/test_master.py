@@ -82,14 +82,21 @@ def test_algebraic_loop_is_broken_with_warning(write_scenario):
     step = 0.01
     [components.a]
     fmu = "{Copy}"
-    start = { u = 1.0 }
+    parameters = { gain = 2.0 }
     [components.b]
     fmu = "{Copy}"
+    start = { u = 1.0 }
     """)
     r = run(p)
     assert r.status == "complete"
     assert r.delayed == ["a.y -> b.u"]
     assert any("a.y -> b.u" in w and "one macro step of delay" in w for w in r.warnings)
+    assert any("algebraic loop at initialisation" in w for w in r.warnings)
+    # init: b first (its input keeps the start value 1), then a gets b.y = 1: a.y = 2.
+    # each step b reads a's previous output (the delayed edge), a reads b's fresh one
+    assert r.init_order == ["b", "a"] and r.order == ["b", "a"]
+    assert list(r.column("b.y"))[:3] == [2.0, 4.0, 8.0]
+    assert list(r.column("a.y"))[:3] == [4.0, 8.0, 16.0]
 
 
 def test_quadrotor_like_loop_order():

@@ -13,7 +13,7 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from _fmi import FMI_DISCARD, FMI_ERROR, FMI_FATAL, STEP, errors, set_integers
+from _fmi import FMI_DISCARD, FMI_ERROR, FMI_FATAL, STEP, errors, model_description, set_integers
 
 SINGULAR = repr(math.pi / 2)  # '1.5707963267948966'
 
@@ -131,3 +131,28 @@ def test_plant_state_reaching_the_singularity_discards_with_a_message(built_fmus
     assert err.value.status == FMI_DISCARD
     check_message(fmu, "QuadrotorPlant", "flip", "t=0", "state at t = 0.0 s: theta = 1.57079632679",
                   "rad is at the Euler singularity")
+
+
+@pytest.mark.parametrize("component, variable", [("QuadrotorPlant", "thrust"), ("AttitudeNAS", "p")])
+def test_reset_after_a_discarded_step_gives_a_fresh_instance(built_fmus, load_fmu, component, variable):
+    """The refusal is sticky 'until the instance is reset or freed' (base.py): fmi2Reset returns
+    it to the start values, and it then runs exactly like a new instance."""
+    path = built_fmus[component]
+    fmu = load_fmu(path, "reset_me", Ix=1e-4)
+    fmu.slave.exitInitializationMode()
+    fmu.set(**{variable: math.nan})
+    with pytest.raises(FMICallException):
+        fmu.slave.doStep(0.0, STEP)
+    fmu.slave.reset()
+    assert fmu.get("Ix") == [pytest.approx(6.86e-5, rel=1e-15)]  # back to the start value
+    fmu.slave.setupExperiment(startTime=0.0)
+    fmu.slave.enterInitializationMode()
+    fmu.set(**{variable: 0.3})
+    fmu.slave.exitInitializationMode()
+    fresh = load_fmu(path, "fresh", **{variable: 0.3})
+    fresh.slave.exitInitializationMode()
+    names = [v.name for v in model_description(path).modelVariables if v.type == "Real"]
+    for k in range(3):
+        fmu.slave.doStep(k * STEP, STEP)
+        fresh.slave.doStep(k * STEP, STEP)
+        assert fmu.get(*names) == fresh.get(*names)

@@ -238,7 +238,11 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
                 msg = f"{where('fmu')}: {msg}"
             problems.append(Problem("error", msg))
             continue
-        comps[name] = component_model(spec, path, md, sc.step, where, problems)
+        cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
+        if cm.ratio > 1 and sc.n_steps % cm.ratio:
+            key = "step" if spec.step is not None else "use_default_step"
+            problems.append(Problem("error", f"{where(key)}: the run ({sc.stop_time - sc.start_time:g} s) is not a whole number of "
+                                    f"this component's {cm.step:g} s steps; its last step would end after stop_time"))
     system = System(sc, comps, problems)
     by_path: dict[Path, list[str]] = {}
     for name, cm in comps.items():

@@ -462,3 +462,16 @@ def test_a_million_steps_of_0_1_ms_hit_the_grid_exactly(write_scenario):
     # the FMU was called at exactly t_k = k*h (row k holds the time of the step before it)
     assert np.array_equal(seen[1:], (ks[1:] - 1) * 1e-4)
     assert y[-1] == 10**6
+
+
+def test_multirate_component_must_fit_the_run(write_scenario):
+    p = write_scenario("""
+    [simulation]
+    stop_time = 0.025
+    step = 0.005
+    [components.a]
+    fmu = "{Copy}"
+    step = 0.01
+    """)
+    with pytest.raises(InputError, match=r"components\.a\.step.*not a whole number of this component's 0\.01 s steps"):
+        load_system(load_scenario(p))

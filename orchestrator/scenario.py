@@ -381,7 +381,11 @@ class _Ctx:
     def check_keys(self, table: dict, allowed, key: tuple) -> None:
         for k in table:
             if k not in allowed:
-                self.error(key + (k,), f"unknown key '{k}'{suggest(k, allowed)}; allowed: {', '.join(allowed)}")
+                hint = ""
+                if key and k in TOP_KEYS + ("extends",):
+                    hint = (f" ('{k}' is a top-level key: in TOML, keys after a [table] header belong to that table, "
+                            f"so put '{k} = ...' before the first [table] header)")
+                self.error(key + (k,), f"unknown key '{k}'{suggest(k, allowed)}; allowed: {', '.join(allowed)}{hint}")
 
     def number(self, table: dict, k: str, key: tuple, default=None, positive=False, required=False):
         if k not in table:

@@ -181,3 +181,10 @@ true_values = { "s.y" = 1.0 }
     assert sc.metrics.fitness[0].pairs == {"y": ("s.y", "a.y")} and sc.metrics.fitness[0].window == (0.2, 0.8)
     assert sc.metrics.tracking[0].windows == [(0.0, 0.5)]
     assert sc.plots[0].file == "y_signals.png" and sc.plots[0].true_values == {"s.y": 1.0}
+
+
+def test_top_level_key_written_after_a_table_gets_a_hint(tmp_path):
+    p = tmp_path / "late.toml"
+    p.write_text('[simulation]\nstop_time = 1.0\n[components.a]\nfmu = "A"\nconnections = ["a.y -> a.u"]\n')
+    _, errs = msgs(p)
+    assert any("components.a.connections" in m and "before the first [table] header" in m for m in errs), errs

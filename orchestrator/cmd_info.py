@@ -24,7 +24,10 @@ def describe(path: Path, show_all: bool = False) -> str:
         f"  guid         {md.guid}",
     ]
     if md.description:
-        lines.append(f"  description  {md.description}")
+        import textwrap
+
+        wrapped = textwrap.wrap(" ".join(md.description.split()), width=96)
+        lines.append("  description  " + "\n               ".join(wrapped))
     flags = [
         f"modelIdentifier={cs.modelIdentifier}",
         f"canHandleVariableCommunicationStepSize={str(cs.canHandleVariableCommunicationStepSize).lower()}",

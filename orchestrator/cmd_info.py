@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 from pathlib import Path
 
 from .scenario import is_bare_name, resolve_fmu_dir
@@ -71,5 +73,10 @@ def run(args) -> int:
     path = Path(args.fmu)
     if is_bare_name(args.fmu) and not path.exists():
         path = resolve_fmu_dir(args.fmu_dir) / f"{args.fmu}.fmu"
-    print(describe(path, args.all))
+    text = describe(path, args.all)
+    try:
+        print(text)
+        sys.stdout.flush()
+    except BrokenPipeError:  # `uavcosim info X | head`
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0

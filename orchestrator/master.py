@@ -23,9 +23,7 @@ as last set.
 from __future__ import annotations
 
 import ctypes
-import math
 import time as _time
-import warnings as _warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -35,7 +33,6 @@ import numpy as np
 from . import faults as _faults
 from .errors import RunError
 from .results import FAULT_EVENTS_CSV, RESULTS_CSV, CsvWriter, write_fault_events
-from .scenario import VarRef
 from .system import Instance, System, Var
 
 

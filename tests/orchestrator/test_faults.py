@@ -1,5 +1,4 @@
 """Fault blocks as pure transforms (no FMI)."""
-import math
 
 import pytest
 

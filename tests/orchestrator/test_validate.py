@@ -1,5 +1,4 @@
 """Bad scenarios: every problem at once, each naming the file, the entry and what was expected."""
-import pytest
 
 from uavcosim.cli import main
 from uavcosim.cmd_validate import validate

@@ -350,24 +350,32 @@ class Master:
                                 sig[j] = apply(k, t, sig.item(src))
                         if cp.n_in_real:
                             code = cp.b_set(cp.cv, cp.in_vr, cp.n_in_c, cp.in_buf)
-                            if code > 1:
-                                raise cp.inst.fail("fmi2SetReal (inputs)", code, t)
+                            if code:  # 1 = fmi2Warning: counted, reported after the run
+                                if code > 1:
+                                    raise cp.inst.fail("fmi2SetReal (inputs)", code, t)
+                                cp.inst.warn_calls += 1
                         if cp.io_in:
                             self._set_io(cp, sig, t)
                     t_c.value = t
                     code = cp.b_step(cp.cv, t_c, cp.H_c, ONE)
-                    if code > 1:
-                        raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", code, t)
+                    if code:  # 1 = fmi2Warning: counted, reported after the run
+                        if code > 1:
+                            raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", code, t)
+                        cp.inst.warn_calls += 1
                     if cp.n_out:
                         code = cp.b_get(cp.cv, cp.out_vr, cp.n_out_c, cp.out_buf)
-                        if code > 1:
-                            raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
+                        if code:  # 1 = fmi2Warning: counted, reported after the run
+                            if code > 1:
+                                raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
+                            cp.inst.warn_calls += 1
                     if cp.io_out:
                         self._get_io(cp, sig, t + cp.H)
                     if cp.n_extra:
                         code = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
-                        if code > 1:
-                            raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
+                        if code:  # 1 = fmi2Warning: counted, reported after the run
+                            if code > 1:
+                                raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
+                            cp.inst.warn_calls += 1
                 if k % rec_every == 0:
                     nb = st["nb"]
                     tcol[nb] = t
@@ -425,6 +433,10 @@ class Master:
             if writer is not None:
                 writer.close()
             for inst in insts.values():
+                if inst.warnings or inst.warn_calls:
+                    last = next((m for m in reversed(inst.log) if m.startswith("[WARNING]")), "(no message)")
+                    self._warn(f"component '{inst.name}': {inst.warn_calls} FMI call(s) returned fmi2Warning, "
+                               f"{inst.warnings} warning message(s) logged; last: {last}")
                 inst.terminate_and_free(terminate=status != "failed")
         events = sorted((e for f in fault_objs for e in f.log), key=lambda e: e["time"])
         if self.out_dir is not None:

@@ -436,7 +436,8 @@ class Instance:
         self.cm = cm
         self.name = cm.name
         self.log: collections.deque = collections.deque(maxlen=self.LOG_KEEP)
-        self.warnings = 0
+        self.warnings = 0  # warning messages logged
+        self.warn_calls = 0  # FMI calls that returned fmi2Warning (counted by the master's loop)
         self.unzip_dir = None
         self.fmu = None
         try:

@@ -475,3 +475,10 @@ def test_multirate_component_must_fit_the_run(write_scenario):
     """)
     with pytest.raises(InputError, match=r"components\.a\.step.*not a whole number of this component's 0\.01 s steps"):
         load_system(load_scenario(p))
+
+
+def test_fmu_warnings_are_reported_after_the_run(write_scenario):
+    p = write_scenario(FAULT_BASE.replace("[components.b]", "[components.b]\nparameters = { warn_above = 8.5 }"))
+    r = run(p)
+    assert r.status == "complete"
+    assert any("component 'b'" in w and "warning message(s) logged" in w and "above 8.5" in w for w in r.warnings), r.warnings

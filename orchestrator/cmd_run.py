@@ -161,7 +161,7 @@ def _fmt(v) -> str:
 def summary(data: dict, out_dir: Path) -> str:
     lines = [
         f"scenario   {data['name']}  ({data['scenario']})",
-        f"status     {data['status']}" + (f": {data['message']}" if data["message"] and data["status"] != "complete" else ""),
+        f"status     {data['status']}" + (f": {data['message'].splitlines()[0]}" if data["message"] and data["status"] != "complete" else ""),
         f"simulated  {data['simulated_time_s']:.6g} s in {data['steps']} steps of {data['step_s']:g} s ({data['coupling']}; order {', '.join(data['order'])})",
         f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_fmt(data['realtime_factor'])}x"
         f" (stepping loop alone: {data['loop_time_s']:.3f} s, {_fmt(data['realtime_factor_loop'])}x)",

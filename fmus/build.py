@@ -353,7 +353,7 @@ DOC_HEADER = """\
      file equals what the current FMUs generate. -->
 
 All components are FMI 2.0 Co-Simulation FMUs built with pythonfmu. They need a CPython 3
-interpreter (with numpy) in the importing process -- load them from Python, e.g. with fmpy --
+interpreter in the importing process (their bundled code needs only the standard library) -- load them from Python, e.g. with fmpy --
 and must be instantiated with `loggingOn=True` for their error messages to reach the importer.
 A failed step makes `fmi2DoStep` return `fmi2Discard` (fmpy raises `FMICallException`); a failed
 parameter check makes `fmi2ExitInitializationMode` return `fmi2Fatal`. Outputs are computed at

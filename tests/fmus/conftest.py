@@ -17,12 +17,15 @@ from pathlib import Path
 
 import pytest
 
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[1]
-if str(HERE) not in sys.path:
-    sys.path.insert(0, str(HERE))  # uavcosim_test_toy (bundled into the toy FMUs)
+# The installed pythonfmu must be in sys.modules before any FMU loads: a pythonfmu FMU loaded
+# first puts its own bundled copy there (without the builder's binaries).
+import pythonfmu  # noqa: E402,F401
 
-TOY_COMPONENTS = {"ToyGain": "uavcosim_test_toy:ToyGain"}
+HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))  # uavcosim_test_toy (bundled into the toy FMUs), _fmus_paths
+
+from _fmus_paths import REPO, TOY_COMPONENTS  # noqa: E402
 
 
 @pytest.fixture(scope="session")

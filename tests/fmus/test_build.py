@@ -23,7 +23,7 @@ from uavcosim_fmus import build
 from uavcosim_fmus.components.base import ComponentError, UavComponent
 from uavcosim_fmus.components.units import UNITS, is_known_unit, unit_exponents
 
-from conftest import REPO, TOY_COMPONENTS
+from _fmus_paths import REPO, TOY_COMPONENTS
 
 FMI_OK, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 2, 3, 4
 

@@ -1,0 +1,7 @@
+"""Paths and names shared by tests/fmus (a module with a unique name: `conftest` is ambiguous
+when pytest collects several test folders at once)."""
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+TOY_COMPONENTS = {"ToyGain": "uavcosim_test_toy:ToyGain"}

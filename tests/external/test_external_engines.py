@@ -12,12 +12,13 @@ moves are moved forward to 2 s and 5 s (``--set``). The plant trajectories must 
 
 Every run is a subprocess: our FMUs replace sys.modules entries of the process that loads them,
 libcosim may abort the process on an FMU initialisation error. The engine tests are skipped
-(with the reason) when libcosimpy/ecospy are not installed (``pip install .[external]``); CI
-installs them. The gain-set test needs no external engine.
+(with the reason) when libcosimpy/ecospy are not installed or cannot be imported (``pip install
+.[external]``; Ecos needs libtbb.so.12); CI installs them. The gain-set test needs no external engine.
 """
 from __future__ import annotations
 
 import csv
+import functools
 import importlib.util
 import os
 import subprocess
@@ -40,11 +41,24 @@ RUNNERS = {"libcosim": run_in_libcosim, "ecos": run_in_ecos}
 MODULES = {"libcosim": "libcosimpy", "ecos": "ecospy"}
 
 
+@functools.lru_cache(maxsize=None)
+def _import_problem(module: str) -> str | None:
+    """Why ``module`` cannot be imported, or None. Tried in a subprocess: importing loads the
+    engine's native library, which we keep out of pytest's process (like pytest.importorskip, but
+    isolated, and it also catches a missing libtbb.so.12, an OSError)."""
+    if importlib.util.find_spec(module) is None:
+        return f"{module} is not installed (pip install .[external])"
+    proc = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True, text=True, timeout=120)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
+        return f"{module} is installed but cannot be imported: {last}"
+    return None
+
+
 def need(engine: str) -> None:
-    # find_spec, not importorskip: importing would load the engine's native library into pytest's process
-    if importlib.util.find_spec(MODULES[engine]) is None:
-        pytest.skip(f"{MODULES[engine]} is not installed (pip install .[external]); "
-                    f"the {engine} comparison cannot run")
+    problem = _import_problem(MODULES[engine])
+    if problem:
+        pytest.skip(f"{problem}; the {engine} comparison cannot run")
 
 
 @pytest.fixture(scope="session")
@@ -163,3 +177,14 @@ def test_gain_sets_under_jacobi(fmu_dir, tmp_path):
     assert code == 0
     assert abs(jac["plant.z"][-1] - 1.0) < 0.02
     assert np.max(np.abs(jac["plant.phi"])) < 0.05 and np.max(np.abs(jac["plant.theta"])) < 0.05
+
+
+def test_export_keeps_the_system(cases, fmu_dir, tmp_path):
+    """Without faults, the exported SSP and the scenario file are the same system: bit-identical runs."""
+    c = cases("nominal")
+    sets = [a for m in MOVES for a in ("--set", m)]
+    code, direct = run_ours(SCENARIOS / "external" / CASES["nominal"], tmp_path / "direct", fmu_dir,
+                            "--stop-time", str(STOP), *sets)
+    assert code == 0
+    for v in PLANT_STATE + TORQUES:
+        assert np.array_equal(direct[v], c.ours[v]), v

@@ -168,3 +168,25 @@ def test_reading_bad_packages(tmp_path):
     text = "\n".join(str(p) for p in problems)
     assert "source 'resources/a.fmu' is not in the package" in text
     assert "no stopTime" in text and "no osp:FixedStepAlgorithm" in text
+
+
+def test_cli_export_ssp(tmp_path, fmu_dir, capsys):
+    from uavcosim.cli import main
+
+    out = tmp_path / "f10.ssp"
+    assert main(["export-ssp", str(PAPER / "nas_fault10.toml"), str(out), "--fmu-dir", str(fmu_dir),
+                 "--stop-time", "12", "--set", "attitude.alpha=250.0"]) == 0
+    text = capsys.readouterr().out
+    assert "3 fault block(s)" in text and "fault_effectiveness_p: fault 'effectiveness_p'" in text
+    back = load_ssp(out)
+    assert back.stop_time == 12.0 and back.components["attitude"].parameters["alpha"] == 250.0
+
+
+def test_cli_export_ssp_refuses_a_stuck_fault(tmp_path, fmu_dir, capsys):
+    from uavcosim.cli import main
+
+    sc = tmp_path / "stuck.toml"
+    sc.write_text(f'extends = "{PAPER / "nas_nominal.toml"}"\n\n[[faults]]\ntarget = "plant.tau_p"\ntype = "stuck"\n')
+    assert main(["export-ssp", str(sc), str(tmp_path / "x.ssp"), "--fmu-dir", str(fmu_dir)]) == 2
+    err = capsys.readouterr().err
+    assert "fault 'stuck@plant.tau_p' is of type 'stuck'" in err and not (tmp_path / "x.ssp").exists()

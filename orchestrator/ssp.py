@@ -225,6 +225,7 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
         prev = (cs.name, vs.name)
         for f in chain:
             where = sc.where("faults", f.index)
+            params = fault_block_parameters(f, where)  # refuses types it cannot represent
             if unit is not None and unit != FAULT_BLOCK_UNIT:
                 raise InputError(f"{where}: fault '{f.name}' sits on a signal in '{unit}'; the FaultBlock FMU is declared in "
                                  f"'{FAULT_BLOCK_UNIT}' (torques), so the SSP would connect mismatched units")
@@ -233,7 +234,7 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
             inst = _instance_name(f.name, taken)
             fault_blocks[inst] = f.name
             # the block runs at the consumer's rate, like the orchestrator's fault on that connection
-            comps[inst] = _Comp(inst, fb_path, fb_md, fault_block_parameters(f, where), comps[cd.name].step)
+            comps[inst] = _Comp(inst, fb_path, fb_md, params, comps[cd.name].step)
             links.append((prev[0], prev[1], inst, "u"))
             prev = (inst, "y")
         links.append((prev[0], prev[1], cd.name, vd.name))

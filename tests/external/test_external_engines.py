@@ -188,3 +188,21 @@ def test_export_keeps_the_system(cases, fmu_dir, tmp_path):
     assert code == 0
     for v in PLANT_STATE + TORQUES:
         assert np.array_equal(direct[v], c.ours[v]), v
+
+
+def test_fault_blocks_reproduce_orchestrator_faults_under_gauss_seidel(fmu_dir, tmp_path):
+    """Under Gauss-Seidel a spliced FaultBlock steps between attitude and plant, exactly where the
+    orchestrator applies its own fault: the paper's multi-fault run (events at 2, 5, 8 s) and its
+    SSP export give bit-identical results."""
+    from uavcosim.cmd_export_ssp import export
+
+    source = SCENARIOS / "paper" / "nas_multifault.toml"
+    ssp = tmp_path / "multifault.ssp"
+    export(source, ssp, fmu_dir, stop_time=STOP, build=False)
+    code_a, direct = run_ours(source, tmp_path / "direct", fmu_dir, "--stop-time", str(STOP))
+    code_b, spliced = run_ours(ssp, tmp_path / "spliced", fmu_dir)
+    assert code_a == code_b == 0
+    for v in PLANT_STATE + TORQUES:
+        assert np.array_equal(direct[v], spliced[v]), v
+    for a in "pqr":  # the faulted torque as the plant got it
+        assert np.array_equal(direct[f"plant.tau_{a}"], spliced[f"fault_effectiveness_{a}.y"])

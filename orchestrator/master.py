@@ -32,7 +32,7 @@ import numpy as np
 
 from . import faults as _faults
 from .errors import RunError
-from .results import FAULT_EVENTS_CSV, RESULTS_CSV, CsvWriter, write_fault_events
+from .results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from .system import Instance, System, Var
 
 
@@ -200,6 +200,7 @@ class Master:
         progress: Callable[[int, int], None] | None = None,
         warn: Callable[[str], None] | None = None,
         logging_on: bool = True,
+        background_writer: bool | None = None,
     ):
         self.system = system
         self.sc = system.scenario
@@ -208,6 +209,7 @@ class Master:
         self.progress = progress
         self.warn_cb = warn
         self.logging_on = logging_on
+        self.background_writer = background_writer  # None: a forked writer process where possible
         self.warnings: list[str] = []
         self._plan()
 
@@ -268,13 +270,15 @@ class Master:
         self._check_and_flush = None
         reraise: BaseException | None = None
         try:
+            if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
             for name in sc.components:
                 insts[name] = Instance(self.system.components[name], self.logging_on)
             comps, sig, rec_idx, columns, slow_rec, fault_objs = self._build(insts)
             self.sig = sig
-            if self.out_dir is not None:
-                self.out_dir.mkdir(parents=True, exist_ok=True)
-                writer = CsvWriter(self.out_dir / RESULTS_CSV, columns)
+            if writer is not None:
+                writer.start(columns)
             self._initialise(insts, comps, sig, t0, tf)
 
             ncol = len(columns)

@@ -65,6 +65,125 @@ class CsvWriter:
         self.close()
 
 
+class BackgroundCsvWriter:
+    """Like :class:`CsvWriter`, but the number formatting and writing happen in a forked child
+    process, on another core: the run only copies raw blocks into a pipe.
+
+    Formatting doubles as text costs about 0.5 us per value, which for the paper's loop (about 45
+    columns every macro step) is a quarter of the master's whole budget. The child writes and
+    flushes each block as it arrives; if the parent dies, the child still writes everything it
+    received and exits on end-of-file. POSIX only (``os.fork``); use :func:`open_writer`.
+    Fork happens in ``__init__``: create it before loading FMUs that might start threads.
+    """
+
+    _HEADER = 0xFFFFFFFF
+
+    def __init__(self, path: Path | str):
+        import signal
+        import struct
+
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.rows = 0
+        self.columns: list[str] = []
+        self._struct = struct.Struct("<II")
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # child: never return into the parent's code, never run its atexit handlers
+            code = 0
+            try:
+                os.close(w)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run, not the writer
+                self._child(r)
+            except BaseException:  # pragma: no cover
+                code = 1
+            finally:
+                os._exit(code)
+        os.close(r)
+        self._pid = pid
+        self._w = w
+
+    def _child(self, r: int) -> None:  # pragma: no cover - runs in the forked process
+        st = self._struct
+        f = None  # the file is created when the header arrives (not if the run fails before)
+        with os.fdopen(r, "rb") as inp:
+            try:
+                while True:
+                    hdr = inp.read(st.size)
+                    if len(hdr) < st.size:
+                        break
+                    nrows, ncols = st.unpack(hdr)
+                    if nrows == self._HEADER:
+                        f = open(self.path, "w", newline="", encoding="utf-8")
+                        f.write(inp.read(ncols).decode("utf-8") + "\n")
+                    else:
+                        data = inp.read(8 * nrows * ncols)
+                        if len(data) < 8 * nrows * ncols or f is None:
+                            break
+                        block = np.frombuffer(data, dtype=np.float64).reshape(nrows, ncols)
+                        f.write("\n".join(",".join(map(repr, row)) for row in block.tolist()) + "\n")
+                    f.flush()
+            finally:
+                if f is not None:
+                    f.flush()
+                    os.fsync(f.fileno())
+                    f.close()
+
+    def _send(self, payload: bytes) -> None:
+        view = memoryview(payload)
+        while view:
+            n = os.write(self._w, view)
+            view = view[n:]
+
+    def start(self, columns: list[str]) -> None:
+        self.columns = list(columns)
+        text = ",".join(self.columns).encode("utf-8")
+        self._send(self._struct.pack(self._HEADER, len(text)) + text)
+
+    def write_block(self, block: np.ndarray) -> None:
+        if len(block) == 0:
+            return
+        block = np.ascontiguousarray(block, dtype=np.float64)
+        self._send(self._struct.pack(block.shape[0], block.shape[1]) + block.tobytes())
+        self.rows += len(block)
+
+    def close(self) -> None:
+        if self._w is not None:
+            os.close(self._w)
+            self._w = None
+            os.waitpid(self._pid, 0)
+
+
+class _InProcessWriter(CsvWriter):
+    """CsvWriter with the two-phase interface of BackgroundCsvWriter (file created at ``start``)."""
+
+    def __init__(self, path: Path | str):  # noqa: D401 - deliberately not calling CsvWriter.__init__ yet
+        self.path = Path(path)
+        self.rows = 0
+        self._f = None
+
+    def start(self, columns: list[str]) -> None:
+        CsvWriter.__init__(self, self.path, columns)
+
+    def close(self) -> None:
+        if self._f is not None:
+            CsvWriter.close(self)
+
+
+def open_writer(path: Path | str, background: bool | None = None):
+    """A results writer: in a forked child where possible (``background`` None: if ``os.fork``
+    exists and ``UAVCOSIM_CSV_INPROCESS`` is not set), else in this process. Call ``start(columns)``
+    once, then ``write_block``, then ``close``."""
+    if background is None:
+        background = hasattr(os, "fork") and not os.environ.get("UAVCOSIM_CSV_INPROCESS")
+    if background:
+        try:
+            return BackgroundCsvWriter(path)
+        except OSError:  # pragma: no cover - no fork possible
+            pass
+    return _InProcessWriter(path)
+
+
 def read_results(path: Path | str) -> tuple[list[str], np.ndarray]:
     """(columns, data) of a results.csv (``nan``/``inf`` allowed)."""
     path = Path(path)

@@ -171,11 +171,13 @@ class _InProcessWriter(CsvWriter):
 
 
 def open_writer(path: Path | str, background: bool | None = None):
-    """A results writer: in a forked child where possible (``background`` None: if ``os.fork``
-    exists and ``UAVCOSIM_CSV_INPROCESS`` is not set), else in this process. Call ``start(columns)``
+    """A results writer: in a forked child where possible (``background`` None: on Linux, unless
+    ``UAVCOSIM_CSV_INPROCESS`` is set), else in this process. Call ``start(columns)``
     once, then ``write_block``, then ``close``."""
-    if background is None:
-        background = hasattr(os, "fork") and not os.environ.get("UAVCOSIM_CSV_INPROCESS")
+    if background is None:  # Linux only: fork is unsafe with some macOS system libraries
+        import sys
+
+        background = sys.platform.startswith("linux") and not os.environ.get("UAVCOSIM_CSV_INPROCESS")
     if background:
         try:
             return BackgroundCsvWriter(path)

@@ -2,8 +2,10 @@
 
     python benchmarks/bench_orchestrator.py [SCENARIO] [--fmu-dir DIR] [--repeat N]
 
-Default scenario: scenarios/paper/cas_fault10.toml (6000 macro steps of 5 ms, 4 FMUs, 33
-connections, 3 faults). Each repetition runs once without profiling (the real speed) and once
+Default scenario: scenarios/paper/nas_nominal.toml (6000 macro steps of 5 ms, 4 FMUs, 33
+connections); the issue's target is a realtime factor of at least 50 for it. For scale, the same
+equations called directly in one Python loop (uavcosim_fmus.core.reference_loop, no FMI) are
+timed too, so the ratio shows what the FMI layer costs. Each repetition runs once without profiling (the real speed) and once
 with ``profile=True`` (perf_counter around every FMI call): the overhead is the loop time minus the
 time inside FMI calls, per macro step. Nothing is written to disk.
 """
@@ -20,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios" / "paper" / "cas_fault10.toml"))
+    ap.add_argument("scenario", nargs="?", default=str(ROOT / "scenarios" / "paper" / "nas_nominal.toml"))
     ap.add_argument("--fmu-dir", default=None)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
@@ -54,7 +56,29 @@ def main(argv=None) -> int:
           f"{1e6 * statistics.median(loops) / n:.1f} us per macro step")
     print(f"FMU calls       {statistics.median(fmu):.1f} us per macro step (profiled)")
     print(f"master overhead {statistics.median(over):.1f} us per macro step (profiled; includes the timers)")
+    core = core_loop_time(sc, args.repeat)
+    if core is not None:
+        print(f"core loop       {core:.3f} s   (the same equations without FMI, median); co-simulation loop / core loop = "
+              f"{statistics.median(loops) / core:.2f}")
     return 0
+
+
+def core_loop_time(sc, repeat: int) -> float | None:
+    """Median time of the no-FMI reference loop for the paper scenarios (None for other systems)."""
+    if "paper" not in sc.path.parts:
+        return None
+    from uavcosim_fmus.core import params
+    from uavcosim_fmus.core.reference_loop import LoopConfig, run
+
+    scheme = "cas" if sc.path.stem.startswith("cas") else "nas"
+    cfg = LoopConfig(vehicle=params.vehicle("paper"), gains=params.gains("gs_5ms"), scheme=scheme,
+                     step=sc.step, stop_time=sc.stop_time - sc.start_time)
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        run(cfg)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
 
 
 if __name__ == "__main__":

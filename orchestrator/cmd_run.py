@@ -32,21 +32,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def ensure_components(sc: Scenario, fmu_dir) -> None:
-    """Build missing bare-named components through ``uavcosim.cmd_build.ensure_built`` if it exists."""
+    """Build (or find up to date) every bare-named component that is one of ours, then insist
+    that every bare-named FMU exists. Rebuilding is a no-op when sources are unchanged (a few ms),
+    so a stale FMU is never run after the sources changed."""
     fmu_dir = resolve_fmu_dir(fmu_dir)
-    missing = sorted({c.builtin for c in sc.components.values() if c.builtin and not c.resolve_fmu(fmu_dir).is_file()})
-    if not missing:
+    builtin = sorted({c.builtin for c in sc.components.values() if c.builtin})
+    if not builtin:
         return
     try:
         from .cmd_build import ensure_built  # the only place that knows how to build our components
     except ImportError:
         ensure_built = None
-    if ensure_built is None:
+    if ensure_built is not None:
+        ensure_built(builtin, Path(fmu_dir))
+    missing = sorted({c.builtin for c in sc.components.values() if c.builtin and not c.resolve_fmu(fmu_dir).is_file()})
+    if missing:
         raise InputError(
             f"{sc.path}: component FMU(s) {', '.join(missing)} not found in {fmu_dir}; run `uavcosim build` first "
             "(or pass --fmu-dir / set UAVCOSIM_FMU_DIR)"
         )
-    ensure_built(missing, Path(fmu_dir))
 
 
 def run_scenario(

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from math import ceil, cos, sin
 
 from .attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
-from .rotations import SINGULARITY_MARGIN, check_not_singular
+from .rotations import check_not_singular
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
 
 
-@dataclass(frozen=True, kw_only=True, slots=True)
+@dataclass(frozen=True, kw_only=True)
 class PlantParams:
     """Physical parameters of the plant (SI units).
 
@@ -47,9 +47,8 @@ def state_derivative(state: tuple, t: float, thrust: float, tau: tuple, Omega: f
     """
     _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = state
     sf, cf = sin(phi), cos(phi)
-    st, ct = sin(theta), cos(theta)
-    if -SINGULARITY_MARGIN < ct < SINGULARITY_MARGIN:  # inline: this runs 8 times per 5 ms step
-        check_not_singular(theta)  # raises with the message
+    st = sin(theta)
+    ct = check_not_singular(theta)
     sp, cp = sin(psi), cos(psi)
 
     a = thrust / P.m

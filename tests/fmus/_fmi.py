@@ -25,9 +25,7 @@ import pythonfmu  # noqa: F401,E402
 
 @dataclass
 class LoadedFmu:
-    """Same shape as conftest.LoadedFmu (which load_fmu returns; the helpers below take either).
-    Not imported from there: with several test directories in one pytest run, the module named
-    'conftest' may be another directory's."""
+    """An fmpy FMU2Slave plus the messages its logger callback received (what load_fmu returns)."""
 
     slave: object
     vr: dict[str, int]

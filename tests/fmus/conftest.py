@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -25,6 +24,7 @@ HERE = Path(__file__).resolve().parent
 if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))  # uavcosim_test_toy (bundled into the toy FMUs), _fmus_paths
 
+from _fmi import LoadedFmu  # noqa: E402
 from _fmus_paths import REPO, TOY_COMPONENTS  # noqa: E402
 
 
@@ -45,25 +45,6 @@ def toy_fmus(tmp_path_factory) -> dict[str, Path]:
 
     out = tmp_path_factory.mktemp("toy_fmus")
     return {r.identifier: r.path for r in build_components(TOY_COMPONENTS, out)}
-
-
-@dataclass
-class LoadedFmu:
-    """An fmpy FMU2Slave plus the messages its logger callback received."""
-
-    slave: object
-    vr: dict[str, int]
-    messages: list[tuple[str, int, str, str]] = field(default_factory=list)  # instance, status, category, msg
-
-    def set(self, **values):
-        for name, value in values.items():
-            self.slave.setReal([self.vr[name]], [float(value)])
-
-    def get(self, *names):
-        return self.slave.getReal([self.vr[n] for n in names])
-
-    def text(self, min_status: int = 0) -> str:
-        return "\n".join(m[3] for m in self.messages if m[1] >= min_status)
 
 
 @pytest.fixture

@@ -115,6 +115,19 @@ def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manif
     return sorted(results, key=lambda r: key[r.experiment])
 
 
+def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[RunResult]:
+    """RunResults from a previous report's runs/ folder (to re-render without re-running)."""
+    results = []
+    for e in exps:
+        out = runs_dir / e.name
+        metrics = out / "metrics.json"
+        if not metrics.is_file():
+            raise InputError(f"{metrics}: no previous run of {e.name} to reuse; run the report without --reuse")
+        m = json.loads(metrics.read_text())
+        results.append(RunResult(e, out, 0, float(m.get("wall_time_s") or 0.0), m.get("message", ""), m))
+    return results
+
+
 # --------------------------------------------------------------------------- numbers
 def fitness_of(r: RunResult, manifest: dict) -> dict | None:
     if not r.metrics:
@@ -238,7 +251,8 @@ def figure_errors(series: dict, title: str, path: Path) -> None:
 
 
 def figure_estimates(series: dict, true_values: dict, title: str, path: Path, comp: str = "attitude", targets: dict | None = None) -> None:
-    """Fig 9: effective (solid) and raw (dotted) estimates against the true values (dashed)."""
+    """Fig 9: effective (solid) and raw (dotted) estimates against the true values (dashed); the
+    y axis shows the settled range (early transients may be clipped)."""
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.6), sharex=True)
     for ax, p in zip(axes, PARAMS):
@@ -252,6 +266,9 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
         if targets and targets.get(p) is not None and targets[p] != true_values[p]:
             ax.axhline(targets[p], color="tab:green", linestyle="-.", linewidth=1.0, label=f"{p}/lambda = {targets[p]:g}")
         ax.set_ylabel(p)
+        _settled_ylim(ax, [s(f"{comp}.{p}_eff") for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
+                      [s.t for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
+                      [true_values[p]] + ([targets[p]] if targets and targets.get(p) is not None else []))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("time [s]")
@@ -259,6 +276,20 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _settled_ylim(ax, values: list, times: list, marks: list) -> None:
+    """Zoom the y axis on the second half of each run and the marked values, so that a large
+    early transient does not flatten the convergence the figure is about (transients are clipped)."""
+    pts = list(marks)
+    for v, t in zip(values, times):
+        late = v[t >= t[-1] / 2] if len(t) else v
+        late = late[np.isfinite(late)]
+        if late.size:
+            pts += [float(np.min(late)), float(np.max(late))]
+    lo, hi = min(pts), max(pts)
+    pad = 0.5 * (hi - lo) if hi > lo else max(abs(hi), 1e-12)
+    ax.set_ylim(lo - pad, hi + pad)
 
 
 def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> None:
@@ -380,8 +411,9 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
         rms = {a: window_rms(s, f"plant.{a}", window) for a in AXES}
         out.append(("(our check) q and r are excited enough in the window for Eq 43 to be meaningful", "not supported" if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "supported",
                     "rms rate in the window: " + ", ".join(f"{a} {fmt_g(v)} rad/s" for a, v in rms.items())
-                    + "; with psi_d = 0 and the only manoeuvre in the window along y, r (and partly q) is tiny, so a small absolute "
-                      "error gives a very low or negative fitness (the paper's ~99 % on r implies a yaw-exciting trajectory it does not state)"))
+                    + ("; r (and partly q) is tiny here, so a small absolute error gives a very low or negative Eq 43 fitness "
+                       "(the paper's ~99 % on r implies a yaw-exciting trajectory it does not state)"
+                       if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "; all three rates move, so every column of Eq 43 is meaningful")))
     return out
 
 
@@ -451,7 +483,8 @@ def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, com
                 if comp["lambda"] != 1.0:
                     text += f" ({100 * (e - comp[p]) / comp[p]:+.1f} %)"
                 errs.append(text)
-            lines.append(f"| `{r.experiment.name}` | " + " | ".join(fmt_g(est[f"{p}_{k}"]) for p in PARAMS for k in ("hat", "eff")) + " | " + "; ".join(errs) + " |")
+            name = f"`{r.experiment.name}`" + ("" if r.status == "complete" else f" ({r.status}: values at the failure)")
+            lines.append(f"| {name} | " + " | ".join(fmt_g(est[f"{p}_{k}"]) for p in PARAMS for k in ("hat", "eff")) + " | " + "; ".join(errs) + " |")
         lines.append("")
         # Figures
         tag = setting
@@ -502,7 +535,9 @@ def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, com
               "- The paper does not state its trajectory, the angle-to-rate loop, k_f, or how rho1 was chosen (no rho1 satisfies "
               "Eq 36); our choices are documented with their reasons in docs/model.md. Its exact table values were not reproduced.",
               "- With psi_d = 0 the q and r rates in the [15, 25] s window are small, so their Eq 43 fitness is ill-conditioned "
-              "(a small absolute error gives a low or negative percentage); p is the meaningful column.",
+              "(a small absolute error gives a low or negative percentage); p is the meaningful column, and the absolute rate "
+              "error (rms of |nu2d - nu2|) is the measure the verdicts use. The yaw-excited setting, where it was run, shows "
+              "what the q and r columns look like when those rates move.",
               ""]
     lines += ["## Reproduce", "", "```", command, "```", ""]
     path = out_dir / "report.md"

@@ -18,7 +18,7 @@ from .plant import PlantParams, integrate
 from .position_pd import position_pd
 from .trajectory import Move, axis_reference
 
-PAPER_MOVES = {  # axis -> moves; the experiment's order: z at 0 s, x at 10 s, y at 20 s
+PAPER_MOVES = {  # axis -> moves (x, y, z in m; psi in rad); the experiment's order: z at 0 s, x at 10 s, y at 20 s
     "x": (Move(start=10.0, size=1.0, duration=4.0),),
     "y": (Move(start=20.0, size=1.0, duration=4.0),),
     "z": (Move(start=0.0, size=1.0, duration=4.0),),
@@ -71,11 +71,14 @@ def run(cfg: LoopConfig, record_every: int = 1) -> dict[str, list]:
     n_steps = round(cfg.stop_time / T)
     for k in range(n_steps + 1):
         t = k * T
-        refs = {a: axis_reference(t, 0.0, cfg.moves.get(a, ())) for a in "xyz"}
+        if not all(isfinite(v) for v in state) or abs(state[7]) > 1.5:  # diverged (or near the singularity)
+            out["diverged_at"] = [t]
+            break
+        refs = {a: axis_reference(t, 0.0, cfg.moves.get(a, ())) for a in ("x", "y", "z", "psi")}
         pos, vel, att, nu2 = state[0:3], state[3:6], state[6:9], state[9:12]
         thrust, phi_r, theta_r, psi_r = position_pd(
             pos_ref=tuple(refs[a][0] for a in "xyz"), vel_ref=tuple(refs[a][1] for a in "xyz"),
-            acc_ref=tuple(refs[a][2] for a in "xyz"), psi_ref=0.0, pos=pos, vel=vel, att=att,
+            acc_ref=tuple(refs[a][2] for a in "xyz"), psi_ref=refs["psi"][0], pos=pos, vel=vel, att=att,
             m=V["m"], g=V["g"], k_t=V["k_t"], Kp=Kp, Kd=Kd)
         nu2d = ac.angle_to_rate((phi_r, theta_r, psi_r), att, G["K_eta"])
         h = disturbance_shape(t)
@@ -94,9 +97,6 @@ def run(cfg: LoopConfig, record_every: int = 1) -> dict[str, list]:
             for n, v in zip(names, row):
                 out[n].append(v)
         if k == n_steps:
-            break
-        if not all(isfinite(v) for v in state) or abs(state[7]) > 1.5:
-            out["diverged_at"] = [t]
             break
         est = tuple(e + T * d for e, d in zip(est, rates))
         lam_t = effectiveness_at(t, cfg.effectiveness)

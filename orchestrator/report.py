@@ -426,10 +426,13 @@ def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, com
               f"{_git_note()}. Every number in the tables is read from the runs' `metrics.json` "
               f"(in `runs/`); the figures are drawn from their `results.csv`. Model, corrections and gain "
               f"sets: [docs/model.md](../model.md).", ""]
-    lines += ["## Runs", "", "| experiment | setting | status | wall time [s] | realtime factor | max settled position error [m] |", "| --- | --- | --- | --- | --- | --- |"]
+    lines += ["## Runs", "", "Wall time and realtime factor are the run's own (metrics.json: loading, stepping, writing; "
+              "two runs shared the machine's two cores).", "",
+              "| experiment | setting | status | wall time [s] | realtime factor | max settled position error [m] |", "| --- | --- | --- | --- | --- | --- |"]
     for r in results:
-        rtf = (r.metrics or {}).get("realtime_factor")
-        lines.append(f"| `{r.experiment.name}` | {r.experiment.setting} | {r.status} | {r.wall_s:.1f} | {fmt(rtf, 1)} | {fmt_g(settled_max_error(r, manifest))} |")
+        m = r.metrics or {}
+        wall = m.get("wall_time_s", r.wall_s)
+        lines.append(f"| `{r.experiment.name}` | {r.experiment.setting} | {r.status} | {fmt(wall, 1)} | {fmt(m.get('realtime_factor'), 1)} | {fmt_g(settled_max_error(r, manifest))} |")
     failed = [r for r in results if r.status != "complete"]
     if failed:
         lines += ["", "Runs that did not complete (the tables use what they computed up to the failure, when any):", ""]

@@ -17,10 +17,20 @@ def uavcosim(*args, cwd=ROOT, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
+def report(tmp_path_factory, *settings):
+    out = tmp_path_factory.mktemp("report")
+    proc = uavcosim("report", *(a for s in settings for a in ("--setting", s)), "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    return out
+
+
 @pytest.fixture(scope="session")
 def sampled_report(tmp_path_factory):
     """`uavcosim report --setting sampled` once per session: the six 5 ms experiments."""
-    out = tmp_path_factory.mktemp("report")
-    proc = uavcosim("report", "--setting", "sampled", "--out", out)
-    assert proc.returncode == 0, proc.stderr
-    return out
+    return report(tmp_path_factory, "sampled")
+
+
+@pytest.fixture(scope="session")
+def sampled_yaw_report(tmp_path_factory):
+    """The six 5 ms experiments with the yaw move (our extension)."""
+    return report(tmp_path_factory, "sampled_yaw")

@@ -6,6 +6,8 @@ orchestrator stays independent of our components (it runs any FMI 2.0 CS system)
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 from pathlib import Path
 
 from .errors import UavcosimError
@@ -16,6 +18,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="where to write the FMUs (default: build/fmus relative to the current directory)")
     parser.add_argument("--force", action="store_true",
                         help="rebuild even FMUs whose sources have not changed")
+    parser.add_argument("--no-thirdparty", action="store_true",
+                        help="skip the Simulink-style C twin (thirdparty/simulink_pd, built into DIR/thirdparty "
+                             "with the system C compiler when the source tree is present)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,7 +37,21 @@ def run(args: argparse.Namespace) -> int:
         build.build_components(build.COMPONENTS, Path(args.out), force=args.force, report=report)
     except build.BuildError as exc:
         raise UavcosimError(f"build failed:\n{exc}") from None
+    if not args.no_thirdparty:
+        build_thirdparty(Path(build.__file__).resolve().parents[1], Path(args.out) / "thirdparty", args.force)
     return 0
+
+
+def build_thirdparty(repo: Path, out_dir: Path, force: bool) -> None:
+    """The C twin is not part of the installed package: build it only from a source checkout."""
+    script = repo / "thirdparty" / "simulink_pd" / "build.py"
+    if not script.is_file():
+        return
+    cmd = [sys.executable, str(script), "--out", str(out_dir)] + (["--force"] if force else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise UavcosimError(f"building the third-party C FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip() or proc.stdout.strip()}")
+    print(f"{'PositionPD_slx':<20} {'(C twin)':<10} {proc.stdout.strip() or out_dir}", flush=True)
 
 
 def ensure_built(names, out_dir: Path) -> None:

@@ -313,7 +313,7 @@ def test_cmd_build_reports_up_to_date(built_fmus, capsys):
     parser = argparse.ArgumentParser()
     cmd_build.add_arguments(parser)
     out_dir = next(iter(built_fmus.values())).parent
-    assert cmd_build.run(parser.parse_args(["--out", str(out_dir)])) == 0
+    assert cmd_build.run(parser.parse_args(["--out", str(out_dir), "--no-thirdparty"])) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == len(build.COMPONENTS)
     for line, ident in zip(lines, build.COMPONENTS):

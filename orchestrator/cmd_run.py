@@ -182,10 +182,9 @@ def summary(data: dict, out_dir: Path) -> str:
         for k, v in vals.items():
             if k in ("window", "samples"):
                 continue
-            if isinstance(v, dict):
-                rows.append((f"{group}.{k}", f"rms {_fmt(v.get('rms'))}  max {_fmt(v.get('max'))}"))
-                for w in v.get("windows", []):
-                    rows.append((f"{group}.{k} [{w['window'][0]:g}, {w['window'][1]:g}]", f"rms {_fmt(w['rms'])}  max {_fmt(w['max'])}"))
+            if isinstance(v, dict):  # one line per pair: whole run, then the max in each window
+                windows = "".join(f"  [{w['window'][0]:g}, {w['window'][1]:g}] max {_fmt(w['max'])}" for w in v.get("windows", []))
+                rows.append((f"{group}.{k}", f"rms {_fmt(v.get('rms'))}  max {_fmt(v.get('max'))}" + (f"  |{windows}" if windows else "")))
             else:
                 rows.append((f"{group}.{k}", _fmt(v)))
     if rows:

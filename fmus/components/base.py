@@ -467,6 +467,8 @@ class UavComponent(Fmi2Slave):
         root = super().to_xml(options)
         cls = type(self)
         base = (cls.description or "").strip()
+        if base and not base.endswith((".", "!", "?")):
+            base += "."
         root.set("description", f"{base} {RUNTIME_NOTE}".strip())
         root.set("generationTool", f"{root.get('generationTool')} via uavcosim_fmus.build")
 

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from uavcosim_fmus.core import attitude_control as ac
-from uavcosim_fmus.core import attitude_model as am
 from uavcosim_fmus.core.params import vehicle
 from uavcosim_fmus.core.rotations import euler_rates
 

@@ -1,5 +1,4 @@
 """Closed-loop facts of the core alone (no FMI): the discretisation choice and integrator accuracy."""
-import math
 
 import pytest
 

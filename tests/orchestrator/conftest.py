@@ -1,6 +1,8 @@
 """Session fixtures for the orchestrator tests: small pythonfmu FMUs built once into a tmp dir."""
 from __future__ import annotations
 
+import importlib.util
+import shutil
 import sys
 import textwrap
 from pathlib import Path
@@ -31,3 +33,15 @@ def write_scenario(tmp_path, tfmus):
         return p
 
     return _write
+
+
+@pytest.fixture(scope="session")
+def c_fmu(tmp_path_factory) -> Path:
+    """The Simulink-style C FMU (thirdparty/simulink_pd), built once per session."""
+    if not (shutil.which("cc") or shutil.which("gcc")):
+        pytest.skip("no C compiler")
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("simulink_pd_build", repo / "thirdparty/simulink_pd/build.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.build_c_fmu(tmp_path_factory.mktemp("cfmu"))

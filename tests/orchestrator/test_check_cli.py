@@ -1,18 +1,14 @@
 """``uavcosim check FMU --as ROLE`` (orchestrator/cmd_check.py) on the Simulink-style C FMU."""
 from __future__ import annotations
 
-import importlib.util
-import shutil
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 
 from uavcosim import cmd_check
 
-REPO = Path(__file__).resolve().parents[2]
 
 FULL_MAP = (
     [f"{a}_ref=ref.pos[{i}]" for i, a in enumerate("xyz", 1)]
@@ -25,16 +21,6 @@ FULL_MAP = (
     + ["thrust=cmd.thrust"]
     + [f"{a}=cmd.att_ref[{i}]" for i, a in enumerate(("phi_ref", "theta_ref", "psi_ref"), 1)]
 )
-
-
-@pytest.fixture(scope="session")
-def c_fmu(tmp_path_factory) -> Path:
-    if not (shutil.which("cc") or shutil.which("gcc")):
-        pytest.skip("no C compiler")
-    spec = importlib.util.spec_from_file_location("simulink_pd_build", REPO / "thirdparty/simulink_pd/build.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.build_c_fmu(tmp_path_factory.mktemp("cfmu_cli"))
 
 
 def check(capsys, *argv):

@@ -5,8 +5,6 @@ their modelDescription.xml or file list each; each must be flagged for exactly t
 """
 from __future__ import annotations
 
-import importlib.util
-import shutil
 import zipfile
 from pathlib import Path
 from types import SimpleNamespace
@@ -41,16 +39,6 @@ C_MAP = {
     **{a: f"cmd.att_ref[{i}]" for i, a in enumerate(("phi_ref", "theta_ref", "psi_ref"), 1)},
 }
 C_UNITS = {fmu: load_role("position_controller").variable(r).unit for r, fmu in C_MAP.items()}
-
-
-@pytest.fixture(scope="session")
-def c_fmu(tmp_path_factory) -> Path:
-    if not (shutil.which("cc") or shutil.which("gcc")):
-        pytest.skip("no C compiler")
-    spec = importlib.util.spec_from_file_location("simulink_pd_build", REPO / "thirdparty/simulink_pd/build.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.build_c_fmu(tmp_path_factory.mktemp("cfmu"))
 
 
 @pytest.fixture

@@ -162,13 +162,17 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def _factor(x) -> str:
+    return "—" if x is None else f"{x:.1f}x"
+
+
 def summary(data: dict, out_dir: Path) -> str:
     lines = [
         f"scenario   {data['name']}  ({data['scenario']})",
         f"status     {data['status']}" + (f": {data['message'].splitlines()[0]}" if data["message"] and data["status"] != "complete" else ""),
         f"simulated  {data['simulated_time_s']:.6g} s in {data['steps']} steps of {data['step_s']:g} s ({data['coupling']}; order {', '.join(data['order'])})",
-        f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_fmt(data['realtime_factor'])}x"
-        f" (stepping loop alone: {data['loop_time_s']:.3f} s, {_fmt(data['realtime_factor_loop'])}x)",
+        f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_factor(data['realtime_factor'])}"
+        f" (stepping loop alone: {data['loop_time_s']:.3f} s, {_factor(data['realtime_factor_loop'])})",
     ]
     if data.get("delayed_connections") and data["coupling"] == "gauss-seidel":
         lines.append(f"delayed    {'; '.join(data['delayed_connections'])} (one macro step each)")

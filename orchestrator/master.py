@@ -185,6 +185,55 @@ class _Comp:
     )
 
 
+class _Recorder:
+    """Recorded rows between flushes: a preallocated batch, checked for divergence every few rows
+    and handed to the writer (and kept for the metrics) when full or at the end."""
+
+    def __init__(self, columns: list[str], n_recorded: int, rows: int, bound: float, writer):
+        self.columns = columns
+        self.batch = np.empty((rows, len(columns)))
+        self.rows = [self.batch[i, 1:1 + n_recorded] for i in range(rows)]  # preallocated row views
+        self.tcol = self.batch[:, 0]
+        self.size = rows
+        self.bound = bound
+        self.writer = writer
+        self.blocks: list[np.ndarray] = []
+        self.nb = 0  # rows filled
+        self.checked = 0  # rows already checked for divergence
+        self.bad_t: float | None = None
+
+    def check(self) -> str | None:
+        """Divergence check of the unchecked rows; on a hit, drop the rows after it."""
+        nb, lo = self.nb, self.checked
+        self.checked = nb
+        if nb <= lo:
+            return None
+        blk = self.batch[lo:nb, 1:]
+        ok = np.abs(blk) <= self.bound  # False for nan too
+        if ok.all():
+            return None
+        i, j = np.argwhere(~ok)[0]
+        self.nb = self.checked = lo + int(i) + 1
+        self.bad_t = float(self.tcol[lo + i])
+        return f"'{self.columns[j + 1]}' = {float(blk[i, j])!r} at t = {self.bad_t:.9g} s (bound {self.bound:g})"
+
+    def flush(self) -> None:
+        if self.nb:
+            blk = self.batch[:self.nb].copy()
+            self.blocks.append(blk)
+            if self.writer is not None:
+                self.writer.write_block(blk)
+        self.nb = self.checked = 0
+
+    def check_and_flush(self) -> str | None:
+        bad = self.check()
+        self.flush()
+        return bad
+
+    def data(self) -> np.ndarray:
+        return np.vstack(self.blocks) if self.blocks else np.zeros((0, max(1, len(self.columns))))
+
+
 class Master:
     """Runs a :class:`~uavcosim.system.System` (a scenario checked against its FMUs)."""
 
@@ -260,14 +309,13 @@ class Master:
         writer = None
         status, message = "complete", ""
         k_done = 0
-        blocks: list[np.ndarray] = []
         fault_objs: list[_faults.Fault] = []
         wall0 = _time.perf_counter()
         columns: list[str] = []
         prof = None
         loop_time = 0.0
         self._loop_t0 = None
-        self._check_and_flush = None
+        self._recorder: _Recorder | None = None
         reraise: BaseException | None = None
         try:
             if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
@@ -281,47 +329,10 @@ class Master:
                 writer.start(columns)
             self._initialise(insts, comps, sig, t0, tf)
 
-            ncol = len(columns)
-            nrec = len(rec_idx)
             rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
-            FL, CH = self.FLUSH_ROWS, self.CHECK_ROWS
-            batch = np.empty((FL, ncol))
-            rows = [batch[i, 1:1 + nrec] for i in range(FL)]  # preallocated row views
-            tcol = batch[:, 0]
-            bound = sc.divergence_bound
-            st = {"nb": 0, "checked": 0}
-
-            def check() -> str | None:
-                """Divergence check of the unchecked rows; on a hit, drop the rows after it."""
-                nb, lo = st["nb"], st["checked"]
-                st["checked"] = nb
-                if nb <= lo:
-                    return None
-                blk = batch[lo:nb, 1:]
-                ok = np.abs(blk) <= bound  # False for nan too
-                if ok.all():
-                    return None
-                i, j = np.argwhere(~ok)[0]
-                st["nb"] = st["checked"] = lo + int(i) + 1
-                tb = float(tcol[lo + i])
-                self._bad_t = tb
-                return f"'{columns[j + 1]}' = {float(blk[i, j])!r} at t = {tb:.9g} s (bound {bound:g})"
-
-            def flush() -> None:
-                nb = st["nb"]
-                if nb:
-                    blk = batch[:nb].copy()
-                    blocks.append(blk)
-                    if writer is not None:
-                        writer.write_block(blk)
-                st["nb"] = st["checked"] = 0
-
-            def check_and_flush() -> str | None:
-                bad = check()
-                flush()
-                return bad
-
-            self._check_and_flush = check_and_flush
+            CH = self.CHECK_ROWS
+            recorder = self._recorder = _Recorder(columns, len(rec_idx), self.FLUSH_ROWS, sc.divergence_bound, writer)
+            rows, tcol, batch = recorder.rows, recorder.tcol, recorder.batch
             order = [comps[n] for n in self.order]
             commits = [(cp.ratio, cp.out_lo, cp.out_hi, cp.next_lo, cp.next_hi) for cp in comps.values() if not cp.ft]
             jacobi = sc.coupling == "jacobi"
@@ -381,19 +392,19 @@ class Master:
                                 raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
                             cp.inst.warn_calls += 1
                 if k % rec_every == 0:
-                    nb = st["nb"]
+                    nb = recorder.nb
                     tcol[nb] = t
                     take(sig, rec_idx, out=rows[nb])
                     for j, (inst, v) in slow_rec:
                         batch[nb, j] = float(inst.get_value(v))
                     nb += 1
-                    st["nb"] = nb
-                    if nb - st["checked"] >= CH:
-                        bad = check()
+                    recorder.nb = nb
+                    if nb - recorder.checked >= CH:
+                        bad = recorder.check()
                         if bad:
                             break
-                        if nb == FL:
-                            flush()
+                        if nb == recorder.size:
+                            recorder.flush()
                 for ratio, lo, hi, nlo, nhi in commits:
                     if ratio == 1 or (k + 1) % ratio == 0:
                         sig[lo:hi] = sig[nlo:nhi]
@@ -403,20 +414,20 @@ class Master:
             loop_time = pc() - loop_t0
             if bad is None:
                 # final row at t_stop
-                nb = st["nb"]
+                nb = recorder.nb
                 tcol[nb] = tf
                 take(sig, rec_idx, out=rows[nb])
                 for j, (inst, v) in slow_rec:
                     batch[nb, j] = float(inst.get_value(v))
-                st["nb"] = nb + 1
-                bad = check_and_flush()
+                recorder.nb = nb + 1
+                bad = recorder.check_and_flush()
                 if progress is not None:
                     progress(N, N)
             else:
-                flush()
+                recorder.flush()
             if bad:
                 status, message = "diverged", f"diverged: {bad}"
-                k_done = int(round((self._bad_t - t0) / h))
+                k_done = int(round((recorder.bad_t - t0) / h))
             if profile:
                 prof = self._profile_report(comps, loop_time, k_done)
         except (RunError, KeyboardInterrupt, Exception) as exc:
@@ -428,11 +439,11 @@ class Master:
                 reraise = exc
             if self._loop_t0 is not None:
                 loop_time = _time.perf_counter() - self._loop_t0
-            if self._check_and_flush is not None:
-                bad = self._check_and_flush()
+            if self._recorder is not None:
+                bad = self._recorder.check_and_flush()
                 if bad and reraise is None:  # the values had already left the bound before the FMU gave up
                     status, message = "diverged", f"diverged: {bad} (then: {exc})"
-                    k_done = int(round((self._bad_t - t0) / h))
+                    k_done = int(round((self._recorder.bad_t - t0) / h))
         finally:
             if writer is not None:
                 writer.close()
@@ -447,7 +458,7 @@ class Master:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         if reraise is not None:
             raise reraise
-        data = np.vstack(blocks) if blocks else np.zeros((0, max(1, len(columns))))
+        data = self._recorder.data() if self._recorder is not None else np.zeros((0, max(1, len(columns))))
         return RunResult(
             status=status, message=message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
             steps_done=k_done, n_steps=N, t_end=time_at(t0, h, k_done), order=list(self.order),

@@ -33,10 +33,7 @@ def run(args: argparse.Namespace) -> int:
         if result.status != "failed":
             print(f"{result.identifier:<20} {result.status:<10} {result.path}  {result.seconds:.2f} s", flush=True)
 
-    try:
-        build.build_components(build.COMPONENTS, Path(args.out), force=args.force, report=report)
-    except build.BuildError as exc:
-        raise UavcosimError(f"build failed:\n{exc}") from None
+    _build(build, build.COMPONENTS, Path(args.out), force=args.force, report=report, failure="build failed")
     if not args.no_thirdparty:
         build_thirdparty(Path(build.__file__).resolve().parents[1], Path(args.out) / "thirdparty", args.force)
     return 0
@@ -73,7 +70,12 @@ def ensure_built(names, out_dir: Path) -> None:
         if result.status == "built":
             print(f"built {result.identifier} -> {result.path} ({result.seconds:.2f} s)", flush=True)
 
+    _build(build, ours, Path(out_dir), force=False, report=report, failure="building the scenario's components failed")
+
+
+def _build(build, components: dict, out_dir: Path, *, force: bool, report, failure: str) -> None:
+    """uavcosim_fmus.build.build_components, with a build failure turned into a user message."""
     try:
-        build.build_components(ours, Path(out_dir), report=report)
+        build.build_components(components, out_dir, force=force, report=report)
     except build.BuildError as exc:
-        raise UavcosimError(f"building the scenario's components failed:\n{exc}") from None
+        raise UavcosimError(f"{failure}:\n{exc}") from None

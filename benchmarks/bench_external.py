@@ -39,14 +39,12 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args(argv)
 
-    from uavcosim.cmd_export_ssp import export
+    from uavcosim.api import export_ssp, load_scenario
 
     with tempfile.TemporaryDirectory(prefix="uavcosim-bench-ext-") as d:
         ssp = Path(d) / "system.ssp"
-        rep = export(args.scenario, ssp, args.fmu_dir, stop_time=args.stop_time)
-        from uavcosim.ssp import load_ssp
-
-        sc = load_ssp(ssp)
+        rep = export_ssp(args.scenario, ssp, fmu_dir=args.fmu_dir, stop_time=args.stop_time)
+        sc = load_scenario(ssp)
         h, n = sc.step, sc.n_steps
         print(f"system   {Path(args.scenario).name}: {len(rep.components)} FMUs, {rep.connections} connections, "
               f"{n} steps of {h:g} s ({args.stop_time:g} s), repeat {args.repeat}")

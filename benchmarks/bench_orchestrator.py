@@ -27,8 +27,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
 
-    from uavcosim.master import Master
-    from uavcosim.scenario import load_scenario
+    from uavcosim.api import load_scenario
+    from uavcosim.engine import Execution
     from uavcosim.system import load_system
 
     sc = load_scenario(args.scenario)
@@ -37,14 +37,14 @@ def main(argv=None) -> int:
     walls, cpus, loops, over, fmu = [], [], [], [], []
     for _ in range(args.repeat):
         t, c = time.perf_counter(), time.process_time()
-        r = Master(system, None).run()
+        r = Execution(system, None).run()
         walls.append(time.perf_counter() - t)
         cpus.append(time.process_time() - c)
         loops.append(r.loop_time)
         if r.status != "complete":
             print(f"run {r.status}: {r.message}", file=sys.stderr)
             return 1
-        p = Master(system, None, profile=True).run().profile
+        p = Execution(system, None, profile=True).run().profile
         over.append(p["overhead_us_per_step"])
         fmu.append(p["fmu_us_per_step"])
     n = sc.n_steps

@@ -1,7 +1,9 @@
 """``uavcosim build [--out DIR] [--force]``: build every component FMU (cached).
 
-The build itself lives in ``uavcosim_fmus.build``; it is imported only inside :func:`run`, so the
-orchestrator stays independent of our components (it runs any FMI 2.0 CS system).
+The build itself lives in ``uavcosim_fmus.build``; this module is the one place that adapts it,
+and it is imported only inside functions, so the orchestrator stays independent of our
+components (it runs any FMI 2.0 CS system). :func:`ensure_built` is the
+:data:`uavcosim.api.ComponentBuilder` the other commands hand to the API.
 """
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ import argparse
 import subprocess
 import sys
 from pathlib import Path
+from typing import Callable
 
 from .errors import UavcosimError
 
@@ -51,12 +54,13 @@ def build_thirdparty(repo: Path, out_dir: Path, force: bool) -> None:
     print(f"{'PositionPD_slx':<20} {'(C twin)':<10} {proc.stdout.strip() or out_dir}", flush=True)
 
 
-def ensure_built(names, out_dir: Path) -> None:
+def ensure_built(names, out_dir: Path, report: Callable[[str], None] | None = None) -> None:
     """Build (or find up to date) those of ``names`` that are our components, into ``out_dir``.
 
     Called by ``uavcosim run``/``validate`` for scenarios that name built components, so a
     newcomer's first run needs no separate build step and a stale FMU is never run. Names that
-    are not ours are left alone: the caller reports them as missing files.
+    are not ours are left alone: the caller reports them as missing files. ``report`` gets a
+    line per component actually built (nothing is printed otherwise).
     """
     try:
         from uavcosim_fmus import build
@@ -66,11 +70,16 @@ def ensure_built(names, out_dir: Path) -> None:
     if not ours:
         return
 
-    def report(result) -> None:
-        if result.status == "built":
-            print(f"built {result.identifier} -> {result.path} ({result.seconds:.2f} s)", flush=True)
+    def on_result(result) -> None:
+        if result.status == "built" and report is not None:
+            report(f"built {result.identifier} -> {result.path} ({result.seconds:.2f} s)")
 
-    _build(build, ours, Path(out_dir), force=False, report=report, failure="building the scenario's components failed")
+    _build(build, ours, Path(out_dir), force=False, report=on_result, failure="building the scenario's components failed")
+
+
+def cli_builder(names, out_dir: Path) -> None:
+    """:func:`ensure_built` telling the user (on stdout) what it built: the builder of the CLI commands."""
+    ensure_built(names, out_dir, report=lambda line: print(line, flush=True))
 
 
 def _build(build, components: dict, out_dir: Path, *, force: bool, report, failure: str) -> None:

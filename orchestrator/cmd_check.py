@@ -10,8 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+from . import api
 from .errors import InputError
-from .roles import available_roles, check_fmu, load_role
+from .roles import available_roles, load_role
 
 
 def _pairs(values: list[str] | None, option: str) -> dict[str, str]:
@@ -46,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     role = load_role(args.role)
     mapping = _pairs(args.mapping, "--map")
     units = _pairs(args.units, "--unit")
-    problems = check_fmu(args.fmu, role, mapping=mapping, units=units, macro_step=args.step)
+    problems = api.check_role(args.fmu, args.role, mapping=mapping, units=units, macro_step=args.step)
 
     out = sys.stdout
     print(f"{args.fmu} as {role.name} (macro step {args.step:g} s)", file=out)

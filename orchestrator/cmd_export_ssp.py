@@ -7,10 +7,9 @@ The package runs in other SSP tools (libcosim, Ecos; see docs/external-tools.md)
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from .scenario import apply_overrides, load_scenario, resolve_fmu_dir
-from .ssp import FAULT_BLOCK, export_ssp
+from . import api
+from .cmd_build import cli_builder
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,29 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-build", action="store_true", help="do not build missing components of ours")
 
 
-def export(scenario, out, fmu_dir=None, *, sets=None, step=None, stop_time=None, build=True):
-    """Load, override, build what is missing, export. Returns the ExportReport."""
-    sc = load_scenario(scenario)
-    apply_overrides(sc, step=step, stop_time=stop_time, sets=sets)
-    if build:
-        from .cmd_run import ensure_components
-
-        ensure_components(sc, fmu_dir)
-        if sc.faults:
-            d = resolve_fmu_dir(fmu_dir)
-            if not (Path(d) / f"{FAULT_BLOCK}.fmu").is_file():
-                try:
-                    from .cmd_build import ensure_built
-                except ImportError:
-                    ensure_built = None
-                if ensure_built is not None:
-                    ensure_built([FAULT_BLOCK], Path(d))
-    return export_ssp(sc, out, fmu_dir)
-
-
 def run(args) -> int:
-    rep = export(args.scenario, args.out, args.fmu_dir, sets=args.set, step=args.step, stop_time=args.stop_time,
-                 build=not args.no_build)
+    rep = api.export_ssp(args.scenario, args.out, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step,
+                         stop_time=args.stop_time, builder=None if args.no_build else cli_builder)
     blocks = "".join(f"\n  {inst}: fault '{f}'" for inst, f in rep.fault_blocks.items())
     print(f"wrote {rep.path}: {len(rep.components)} components, {rep.connections} connections"
           + (f", {len(rep.fault_blocks)} fault block(s):{blocks}" if rep.fault_blocks else ""))

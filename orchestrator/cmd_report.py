@@ -7,7 +7,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from . import report
+from .paper import report
 from .errors import RunError
 
 DEFAULT_MANIFEST = Path("scenarios") / "paper" / "report.toml"

@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import argparse
 
+from . import api
+from .cmd_build import cli_builder
 from .errors import InputError
-from .scenario import COUPLINGS, apply_overrides, errors_of, parse_scenario
+from .model import COUPLINGS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -19,30 +21,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="check with this stop time")
     p.add_argument("--coupling", choices=COUPLINGS, help="check with this coupling")
     p.add_argument("--no-build", action="store_true", help="do not build missing components of ours")
-
-
-def validate(path, fmu_dir=None, *, sets=None, step=None, stop_time=None, coupling=None, build=True):
-    """Return (problems, system or None). InputError only for files that cannot be read at all."""
-    from .system import check_system
-
-    if str(path).endswith(".ssp"):  # an SSP package (uavcosim.ssp)
-        from .ssp import parse_ssp
-
-        sc, problems = parse_ssp(path)
-    else:
-        sc, problems = parse_scenario(path)
-    if sc is None:
-        return problems, None
-    apply_overrides(sc, step=step, stop_time=stop_time, coupling=coupling, sets=sets)
-    if build:
-        from .cmd_run import ensure_components
-
-        try:
-            ensure_components(sc, fmu_dir)
-        except InputError:
-            pass  # reported below, per component, by check_system
-    system, more = check_system(sc, fmu_dir)
-    return problems + more, system
 
 
 def run(args) -> int:
@@ -60,29 +38,24 @@ def run(args) -> int:
 
 
 def _validate_one(args, path) -> int:
-    problems, system = validate(path, args.fmu_dir, sets=args.set, step=args.step, stop_time=args.stop_time,
-                                coupling=args.coupling, build=not args.no_build)
-    errs = errors_of(problems)
-    for p in problems:
+    v = api.check_scenario(path, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
+                           coupling=args.coupling, builder=None if args.no_build else cli_builder)
+    for p in v.problems:
         print(str(p))
-    if system is not None:
-        from .master import Master
-
-        try:
-            m = Master(system)
-        except Exception as exc:  # planning problems (e.g. unsupported connection types)
-            print(f"error: {exc}")
-            return 1
-        for w in m.warnings:
+    if v.plan is not None:
+        for w in v.plan.warnings:
             print(f"warning: {w}")
-        sc = system.scenario
-        print(f"order      {', '.join(m.order)} ({sc.coupling})")
-        print(f"init order {', '.join(m.init_order)}")
-        for name, cm in system.components.items():
-            rate = f", step {cm.step:g} s (every {cm.ratio} macro steps)" if cm.ratio > 1 else ""
-            print(f"  {name}: {cm.path.name}, {'feedthrough' if cm.feedthrough else 'non-feedthrough'} ({cm.feedthrough_source}){rate}")
-        if m.delayed:
-            print("delayed    " + "; ".join(e.label for e in m.delayed) + " (one macro step each)")
-    n_warn = len(problems) - len(errs)
-    print(f"{path}: {len(errs)} error(s), {n_warn} warning(s)")
-    return 1 if errs else 0
+        _print_plan(v.system, v.plan)
+    n_err = len(v.errors)
+    print(f"{path}: {n_err} error(s), {len(v.problems) - n_err} warning(s)")
+    return 1 if n_err else 0
+
+
+def _print_plan(system, plan) -> None:
+    print(f"order      {', '.join(plan.order)} ({system.scenario.coupling})")
+    print(f"init order {', '.join(plan.init_order)}")
+    for name, cm in system.components.items():
+        rate = f", step {cm.step:g} s (every {cm.ratio} macro steps)" if cm.ratio > 1 else ""
+        print(f"  {name}: {cm.path.name}, {'feedthrough' if cm.feedthrough else 'non-feedthrough'} ({cm.feedthrough_source}){rate}")
+    if plan.delayed:
+        print("delayed    " + "; ".join(e.label for e in plan.delayed) + " (one macro step each)")

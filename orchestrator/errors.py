@@ -9,13 +9,18 @@ class UavcosimError(Exception):
 
 class InputError(UavcosimError):
     """Bad input (scenario, parameter, FMU, command-line value). The message names the file,
-    the key or variable and what was expected."""
+    the key or variable and what was expected; ``problems`` holds every finding when a
+    validator raised it (:class:`~uavcosim.problems.Problem` list, else empty)."""
 
     exit_code = 2
 
+    def __init__(self, message: str, problems=None):
+        super().__init__(message)
+        self.problems = list(problems or [])
+
 
 class RunError(UavcosimError):
-    """A run that started but could not finish (an FMU returned an error, the state diverged).
-    Whatever was computed up to the failure has been written and is marked incomplete."""
+    """A run that started but could not finish (an FMU returned an error, the results could not
+    be written). Whatever was computed up to the failure is kept and marked incomplete."""
 
     exit_code = 1

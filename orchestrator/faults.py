@@ -14,6 +14,8 @@ import random
 from dataclasses import dataclass, field
 from typing import Any
 
+from .model import FAULT_TYPES, is_multiple
+
 
 @dataclass
 class Event:
@@ -104,7 +106,7 @@ class Gain(Fault):
     """Loss of effectiveness: y = k*u."""
 
     type = "gain"
-    defaults = {"k": 1.0}
+    defaults = FAULT_TYPES["gain"]
 
     def transform(self, k, t, u):
         return self.params["k"] * u
@@ -112,7 +114,7 @@ class Gain(Fault):
 
 class Bias(Fault):
     type = "bias"
-    defaults = {"b": 0.0}
+    defaults = FAULT_TYPES["bias"]
 
     def transform(self, k, t, u):
         return u + self.params["b"]
@@ -122,7 +124,7 @@ class Stuck(Fault):
     """Hold the value at onset (or a given ``value``)."""
 
     type = "stuck"
-    defaults = {"value": None}
+    defaults = FAULT_TYPES["stuck"]
 
     def on_activate(self, t, u):
         v = self.params.get("value")
@@ -139,7 +141,7 @@ class Stuck(Fault):
 
 class Drift(Fault):
     type = "drift"
-    defaults = {"rate": 0.0}
+    defaults = FAULT_TYPES["drift"]
 
     def transform(self, k, t, u):
         return u + self.params["rate"] * (t - self.t_on)
@@ -149,7 +151,7 @@ class Noise(Fault):
     """Additive Gaussian noise, std ``sigma``, from a generator seeded per fault."""
 
     type = "noise"
-    defaults = {"sigma": 0.0}
+    defaults = FAULT_TYPES["noise"]
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
@@ -163,7 +165,7 @@ class Delay(Fault):
     """Transport delay of ``steps`` samples (or ``delay`` seconds / sample_dt): y_k = u_{k-n}."""
 
     type = "delay"
-    defaults = {"steps": None, "delay": None}
+    defaults = FAULT_TYPES["delay"]
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
@@ -175,7 +177,12 @@ class Delay(Fault):
         if p.get("steps") is not None:
             return int(p["steps"]) // self.ratio
         if p.get("delay") is not None:
-            return int(round(float(p["delay"]) / self.sample_dt))
+            d = float(p["delay"])
+            if d == 0:
+                return 0
+            if not is_multiple(d, self.sample_dt):  # validation refuses this; never round it here
+                raise ValueError(f"fault '{self.name}': delay {d:g} s is not a whole number of samples of {self.sample_dt:g} s")
+            return int(round(d / self.sample_dt))
         return 0
 
     def on_params(self):
@@ -194,7 +201,7 @@ class Dropout(Fault):
     """The value is not updated (the last delivered value is held), each sample with ``probability``."""
 
     type = "dropout"
-    defaults = {"probability": 1.0}
+    defaults = FAULT_TYPES["dropout"]
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
@@ -222,7 +229,7 @@ def make_fault(type_: str, name: str, target: str, params=None, schedule=None, s
 
 
 def from_spec(spec, t0: float, h: float, ratio: int = 1, target: str | None = None) -> Fault:
-    """A :class:`Fault` from a :class:`uavcosim.scenario.FaultSpec`; ``ratio``: macro steps per consumer sample."""
+    """A :class:`Fault` from a :class:`uavcosim.model.FaultSpec`; ``ratio``: macro steps per consumer sample."""
     sched = build_schedule(spec.start, spec.end, spec.events, t0, h)
     return make_fault(spec.type, spec.name, target or str(spec.dst), spec.params, sched, spec.seed, h * ratio, ratio)
 

@@ -3,7 +3,7 @@
 * :func:`fitness` — the paper's Eq. 43: ``100 * (1 - ||nu_d - nu||_2 / ||nu||_2)``;
 * :func:`rms`, :func:`max_abs` — tracking error statistics;
 * :func:`window_mask` — samples with ``t_from <= t <= t_to``;
-* :func:`compute` — everything a :class:`~uavcosim.scenario.MetricsSpec` asks for.
+* :func:`compute` — everything a :class:`~uavcosim.model.MetricsSpec` asks for.
 """
 from __future__ import annotations
 

@@ -6,7 +6,7 @@ import time
 
 
 class Progress:
-    """Callable ``(k, n)`` for :class:`~uavcosim.master.Master`'s ``progress`` hook."""
+    """Callable ``(k, n)`` for the ``progress`` hook of :func:`uavcosim.api.run_scenario`."""
 
     LONG_S = 3.0  # a non-TTY gets lines only for runs longer than this
 

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import RunError
+
 RESULTS_CSV = "results.csv"
 METRICS_JSON = "metrics.json"
 FAULT_EVENTS_CSV = "fault_events.csv"
@@ -72,8 +74,11 @@ class BackgroundCsvWriter:
     Formatting doubles as text costs about 0.5 us per value, which for the paper's loop (about 45
     columns every macro step) is a quarter of the master's whole budget. The child writes and
     flushes each block as it arrives; if the parent dies, the child still writes everything it
-    received and exits on end-of-file. POSIX only (``os.fork``); use :func:`open_writer`.
-    Fork happens in ``__init__``: create it before loading FMUs that might start threads.
+    received and exits on end-of-file. A child that cannot write sends its reason back on a
+    second pipe and exits non-zero; :meth:`close` (or the next write) raises
+    :class:`~uavcosim.errors.RunError` with it, so the run is never reported complete without its
+    file. POSIX only (``os.fork``); use :func:`open_writer`. Fork happens in ``__init__``: create
+    it before loading FMUs that might start threads.
     """
 
     _HEADER = 0xFFFFFFFF
@@ -88,20 +93,29 @@ class BackgroundCsvWriter:
         self.columns: list[str] = []
         self._struct = struct.Struct("<II")
         r, w = os.pipe()
+        er, ew = os.pipe()  # child -> parent: why the child failed
         pid = os.fork()
         if pid == 0:  # child: never return into the parent's code, never run its atexit handlers
             code = 0
             try:
                 os.close(w)
+                os.close(er)
                 signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run, not the writer
                 self._child(r)
-            except BaseException:  # pragma: no cover
+            except BaseException as exc:  # pragma: no cover - runs in the forked process
                 code = 1
+                try:
+                    os.write(ew, f"{type(exc).__name__}: {exc}".encode("utf-8", "replace")[:4000])
+                except OSError:
+                    pass
             finally:
                 os._exit(code)
         os.close(r)
+        os.close(ew)
         self._pid = pid
         self._w = w
+        self._err = er
+        self._failure: str | None = None
 
     def _child(self, r: int) -> None:  # pragma: no cover - runs in the forked process
         st = self._struct
@@ -130,10 +144,16 @@ class BackgroundCsvWriter:
                     f.close()
 
     def _send(self, payload: bytes) -> None:
+        if self._w is None:
+            raise self._error()
         view = memoryview(payload)
-        while view:
-            n = os.write(self._w, view)
-            view = view[n:]
+        try:
+            while view:
+                n = os.write(self._w, view)
+                view = view[n:]
+        except OSError:  # the child has gone (it could not write): say why
+            self._wait()
+            raise self._error() from None
 
     def start(self, columns: list[str]) -> None:
         self.columns = list(columns)
@@ -148,14 +168,30 @@ class BackgroundCsvWriter:
         self.rows += len(block)
 
     def close(self) -> None:
-        if self._w is not None:
-            os.close(self._w)
-            self._w = None
-            os.waitpid(self._pid, 0)
+        """Wait for the child; RunError if it could not write everything."""
+        self._wait()
+        if self._failure is not None:
+            raise self._error()
+
+    def _wait(self) -> None:
+        if self._w is None:
+            return
+        os.close(self._w)
+        self._w = None
+        _, status = os.waitpid(self._pid, 0)
+        with os.fdopen(self._err, "rb") as f:
+            reason = f.read().decode("utf-8", "replace").strip()
+        code = os.waitstatus_to_exitcode(status)
+        if code != 0 or reason:
+            self._failure = reason or f"the writer process exited with status {code}"
+
+    def _error(self) -> RunError:
+        return RunError(f"{self.path}: the results could not be written: {self._failure or 'the writer process has ended'}")
 
 
 class _InProcessWriter(CsvWriter):
-    """CsvWriter with the two-phase interface of BackgroundCsvWriter (file created at ``start``)."""
+    """CsvWriter with the two-phase interface of BackgroundCsvWriter (file created at ``start``);
+    a file that cannot be written raises :class:`~uavcosim.errors.RunError`."""
 
     def __init__(self, path: Path | str):  # noqa: D401 - deliberately not calling CsvWriter.__init__ yet
         self.path = Path(path)
@@ -163,11 +199,23 @@ class _InProcessWriter(CsvWriter):
         self._f = None
 
     def start(self, columns: list[str]) -> None:
-        CsvWriter.__init__(self, self.path, columns)
+        try:
+            CsvWriter.__init__(self, self.path, columns)
+        except OSError as exc:
+            raise RunError(f"{self.path}: the results could not be written: {exc}") from None
+
+    def write_block(self, block: np.ndarray) -> None:
+        try:
+            CsvWriter.write_block(self, block)
+        except OSError as exc:
+            raise RunError(f"{self.path}: the results could not be written: {exc}") from None
 
     def close(self) -> None:
         if self._f is not None:
-            CsvWriter.close(self)
+            try:
+                CsvWriter.close(self)
+            except OSError as exc:
+                raise RunError(f"{self.path}: the results could not be written: {exc}") from None
 
 
 def open_writer(path: Path | str, background: bool | None = None):

@@ -13,7 +13,6 @@ binary for this platform. Nothing here imports ``uavcosim_fmus``.
 from __future__ import annotations
 
 import difflib
-import math
 import os
 import re
 import tomllib
@@ -24,10 +23,11 @@ from pathlib import Path
 from typing import Iterable, Literal, Mapping
 
 from .errors import InputError
+from .fmi.model_description import read_model_description, standard_findings, unit_of
+from .fmi.units import compare_units
+from .problems import Problem, Severity
 
 ROLES_DIR = Path(__file__).resolve().parent / "roles"
-
-Severity = Literal["error", "warning"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -94,99 +94,6 @@ def load_role(name: str) -> Role:
         return _parse_role(name, tomllib.load(f), str(path))
 
 
-# ---------------------------------------------------------------------------------------------
-# units (FMI / Modelica unit syntax: "N.m", "m/s2", "kg.m2", "1/s", "m.s-2")
-
-_DIMS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
-
-
-def _d(**exp) -> tuple[int, ...]:
-    return tuple(exp.get(k, 0) for k in _DIMS)
-
-
-# symbol -> (factor to SI, exponents of kg m s A K mol cd rad)
-_SYMBOLS: dict[str, tuple[float, tuple[int, ...]]] = {
-    "1": (1.0, _d()),
-    "kg": (1.0, _d(kg=1)), "g": (1e-3, _d(kg=1)),
-    "m": (1.0, _d(m=1)), "km": (1e3, _d(m=1)), "cm": (1e-2, _d(m=1)), "mm": (1e-3, _d(m=1)),
-    "s": (1.0, _d(s=1)), "ms": (1e-3, _d(s=1)), "min": (60.0, _d(s=1)), "h": (3600.0, _d(s=1)),
-    "A": (1.0, _d(A=1)), "K": (1.0, _d(K=1)), "mol": (1.0, _d(mol=1)), "cd": (1.0, _d(cd=1)),
-    "rad": (1.0, _d(rad=1)), "deg": (math.pi / 180.0, _d(rad=1)),
-    "rev": (2.0 * math.pi, _d(rad=1)), "rpm": (2.0 * math.pi / 60.0, _d(rad=1, s=-1)),
-    "Hz": (1.0, _d(s=-1)),
-    "N": (1.0, _d(kg=1, m=1, s=-2)), "J": (1.0, _d(kg=1, m=2, s=-2)), "W": (1.0, _d(kg=1, m=2, s=-3)),
-    "Pa": (1.0, _d(kg=1, m=-1, s=-2)), "V": (1.0, _d(kg=1, m=2, s=-3, A=-1)),
-}
-_FACTOR = re.compile(r"([A-Za-z]+|1)(-?\d+)?")
-
-
-def parse_unit(unit: str) -> tuple[float, tuple[int, ...]] | None:
-    """(factor to SI, base exponents) of a unit string, or None if not understood."""
-    parts = unit.strip().split("/")
-    if not unit.strip() or any(not p for p in parts):
-        return None
-    factor, dims = 1.0, [0] * len(_DIMS)
-    for k, part in enumerate(parts):
-        sign = 1 if k == 0 else -1
-        for tok in part.split("."):
-            mt = _FACTOR.fullmatch(tok)
-            if not mt or mt.group(1) not in _SYMBOLS:
-                return None
-            f, d = _SYMBOLS[mt.group(1)]
-            e = sign * int(mt.group(2) or 1)
-            factor *= f**e
-            dims = [a + b * e for a, b in zip(dims, d)]
-    return factor, tuple(dims)
-
-
-def _fmu_unit_base(model_description, unit: str) -> tuple[float, tuple[int, ...]] | None:
-    """Prefer the FMU's own UnitDefinitions/BaseUnit for its unit, else parse the name."""
-    for u in getattr(model_description, "unitDefinitions", None) or []:
-        if u.name == unit and u.baseUnit is not None:
-            b = u.baseUnit
-            if b.offset:
-                return None  # affine units (degC, ...) are never equivalent to a role unit
-            return float(b.factor), tuple(int(getattr(b, k)) for k in _DIMS)
-    return parse_unit(unit)
-
-
-def compare_units(have: str, want: str, model_description=None) -> str | None:
-    """None if ``have`` is ``want`` (or equivalent with factor 1); else a reason string."""
-    if have == want:
-        return None
-    a = _fmu_unit_base(model_description, have) if model_description is not None else parse_unit(have)
-    b = parse_unit(want)
-    if a is None or b is None:
-        return f"unit {have!r} is not {want!r} (cannot be compared)"
-    if a[1] != b[1]:
-        return f"unit {have!r} is not {want!r} (different dimension)"
-    if not math.isclose(a[0], b[0], rel_tol=1e-12):
-        return f"unit {have!r} is not {want!r} (a value in {have} is {a[0] / b[0]:.6g} {want})"
-    return None
-
-
-# ---------------------------------------------------------------------------------------------
-# problems
-
-
-@dataclass(frozen=True)
-class Problem:
-    """One finding. ``kind`` is a stable code (``missing``, ``extra``, ``mapping``, ``causality``,
-    ``type``, ``unit``, ``no-unit``, ``step``, ``interface``, ``once-per-process``,
-    ``execution-tool``, ``binary``). ``variable`` is the role variable concerned, if any;
-    ``suggestion`` an FMU variable name that might be meant for it."""
-
-    severity: Severity
-    message: str
-    kind: str = ""
-    variable: str | None = None
-    fmu_variable: str | None = None
-    suggestion: str | None = None
-
-    def __str__(self) -> str:
-        return f"{self.severity}: [{self.kind}] {self.message}"
-
-
 def _norm(name: str) -> str:
     return re.sub(r"[^0-9a-z]", "", name.lower())
 
@@ -209,13 +116,6 @@ def suggest_names(role_name: str, candidates: Iterable[str]) -> list[str]:
         by_norm.setdefault(_norm(c), []).append(c)
     close = difflib.get_close_matches(_norm(role_name), list(by_norm), n=3, cutoff=0.8)
     return sorted(c for n in close for c in by_norm[n])
-
-
-def _variable_unit(var) -> str | None:
-    if getattr(var, "unit", None):
-        return var.unit
-    dt = getattr(var, "declaredType", None)
-    return getattr(dt, "unit", None) or None
 
 
 def check_fmu_against_role(
@@ -281,7 +181,7 @@ def check_fmu_against_role(
             sev: Severity = "error" if rv.causality == "input" else "warning"
             add(sev, "mapping", f"FMU variable {fname!r} is used for several role variables: "
                 f"{', '.join(targets[fname])}", variable=rv.name, fmu_variable=fname)
-        declared = _variable_unit(var)
+        declared = unit_of(var)
         given = units.get(fname, units.get(rv.name))
         if declared is None and given is None:
             add("warning", "no-unit",
@@ -396,19 +296,8 @@ def check_fmu(
     units: Mapping[str, str] | None = None,
     macro_step: float = 0.005,
 ) -> list[Problem]:
-    """:func:`check_fmu_against_role` plus :func:`check_fmu_files` for the FMU at ``path``."""
-    md = read_model_description_checked(path)
-    return check_fmu_against_role(md, role, mapping, units, macro_step) + check_fmu_files(path, md)
-
-
-def read_model_description_checked(path: str | os.PathLike):
-    """fmpy.read_model_description, with unreadable files turned into :class:`InputError`."""
-    from fmpy import read_model_description
-
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    try:
-        return read_model_description(str(path))
-    except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds; all mean "not a usable FMU"
-        raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from exc
+    """:func:`check_fmu_against_role` plus :func:`check_fmu_files` for the FMU at ``path``, plus
+    its departures from the FMI standard as warnings (kind ``standard``)."""
+    md = read_model_description(path)
+    standard = [Problem("warning", f"not FMI 2.0 conforming: {f}", "standard") for f in standard_findings(path)]
+    return check_fmu_against_role(md, role, mapping, units, macro_step) + check_fmu_files(path, md) + standard

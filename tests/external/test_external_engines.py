@@ -92,11 +92,11 @@ def run_ours(source: Path, out: Path, fmu_dir: Path, *extra: str) -> tuple[int, 
 
 class Case:
     def __init__(self, name: str, tmp: Path, fmu_dir: Path):
-        from uavcosim.cmd_export_ssp import export
+        from uavcosim.api import export_ssp
 
         self.name = name
         self.ssp = tmp / f"{name}.ssp"
-        export(SCENARIOS / "external" / CASES[name], self.ssp, fmu_dir, sets=MOVES, stop_time=STOP, build=False)
+        export_ssp(SCENARIOS / "external" / CASES[name], self.ssp, fmu_dir=fmu_dir, overrides=MOVES, stop_time=STOP)
         code, self.ours = run_ours(self.ssp, tmp / f"ours_{name}", fmu_dir, "--coupling", "jacobi")
         assert code == 0, f"our run of {self.ssp} did not complete"
         self._engines: dict[str, dict] = {}
@@ -194,11 +194,11 @@ def test_fault_blocks_reproduce_orchestrator_faults_under_gauss_seidel(fmu_dir, 
     """Under Gauss-Seidel a spliced FaultBlock steps between attitude and plant, exactly where the
     orchestrator applies its own fault: the paper's multi-fault run (events at 2, 5, 8 s) and its
     SSP export give bit-identical results."""
-    from uavcosim.cmd_export_ssp import export
+    from uavcosim.api import export_ssp
 
     source = SCENARIOS / "paper" / "nas_multifault.toml"
     ssp = tmp_path / "multifault.ssp"
-    export(source, ssp, fmu_dir, stop_time=STOP, build=False)
+    export_ssp(source, ssp, fmu_dir=fmu_dir, stop_time=STOP)
     code_a, direct = run_ours(source, tmp_path / "direct", fmu_dir, "--stop-time", str(STOP))
     code_b, spliced = run_ours(ssp, tmp_path / "spliced", fmu_dir)
     assert code_a == code_b == 0

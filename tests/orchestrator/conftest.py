@@ -39,7 +39,7 @@ def write_scenario(tmp_path, tfmus):
 def c_fmu(tmp_path_factory) -> Path:
     """The Simulink-style C FMU (thirdparty/simulink_pd), built once per session."""
     if not (shutil.which("cc") or shutil.which("gcc")):
-        pytest.skip("no C compiler")
+        pytest.fail("no C compiler (cc or gcc) on PATH: the third-party swap proof needs one (Debian: apt-get install gcc)")
     repo = Path(__file__).resolve().parents[2]
     spec = importlib.util.spec_from_file_location("simulink_pd_build", repo / "thirdparty/simulink_pd/build.py")
     mod = importlib.util.module_from_spec(spec)

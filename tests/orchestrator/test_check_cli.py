@@ -87,7 +87,7 @@ def test_bad_arguments_exit_2(c_fmu, capsys, argv, msg):
 
 def test_missing_or_unreadable_fmu_exits_2(tmp_path, capsys):
     rc, _, err = check(capsys, tmp_path / "nope.fmu", "--as", "plant")
-    assert rc == 2 and "no such file" in err
+    assert rc == 2 and "FMU file does not exist" in err
     bad = tmp_path / "bad.fmu"
     with zipfile.ZipFile(bad, "w") as zf:
         zf.writestr("modelDescription.xml", "<not-fmi/>")
@@ -95,21 +95,12 @@ def test_missing_or_unreadable_fmu_exits_2(tmp_path, capsys):
     assert rc == 2 and "cannot read modelDescription.xml" in err
 
 
-def test_registered_in_the_cli():
-    from uavcosim import cli
-
-    assert cli.SUBCOMMANDS["check"][0] == "uavcosim.cmd_check"
-
-
 def test_through_the_uavcosim_dispatcher(c_fmu, capsys):
     from uavcosim import cli
 
-    try:
-        parser = cli.make_parser()
-    except ModuleNotFoundError as exc:  # another subcommand's module is not written yet
-        pytest.skip(f"uavcosim CLI not complete: {exc}")
+    parser = cli.make_parser()
     args = parser.parse_args(["check", str(c_fmu), "--as", "position_controller", "--map", *FULL_MAP])
-    assert args._module.run(args) == 0
+    assert args._module is cmd_check and args._module.run(args) == 0
 
 
 def test_check_does_not_import_uavcosim_fmus(c_fmu):

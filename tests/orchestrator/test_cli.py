@@ -3,6 +3,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from uavcosim.cli import main
 
 SCEN = """
@@ -70,42 +72,44 @@ def _bare_scenario(tmp_path):
     return p
 
 
-def test_missing_builtin_calls_the_build_hook(tmp_path, tfmus, monkeypatch):
+def test_missing_builtin_calls_the_injected_builder(tmp_path, tfmus):
     import shutil
-    import types
 
-    import uavcosim
-    from uavcosim.cmd_run import run_scenario
+    from uavcosim.api import run_scenario
 
     calls = []
 
-    def ensure_built(names, out_dir):
+    def builder(names, out_dir):
         calls.append((list(names), out_dir))
         out_dir.mkdir(parents=True, exist_ok=True)
         shutil.copy(tfmus["Source"], out_dir / "Source.fmu")
 
-    fake = types.ModuleType("uavcosim.cmd_build")
-    fake.ensure_built = ensure_built
-    monkeypatch.setitem(sys.modules, "uavcosim.cmd_build", fake)
-    monkeypatch.setattr(uavcosim, "cmd_build", fake, raising=False)
     fmu_dir = tmp_path / "fmus"
-    res, _ = run_scenario(_bare_scenario(tmp_path), tmp_path / "out", fmu_dir=fmu_dir, plots=False)
-    assert calls == [(["Source"], fmu_dir)] and res.status == "complete"
+    run = run_scenario(_bare_scenario(tmp_path), tmp_path / "out", fmu_dir=fmu_dir, plots=False, builder=builder)
+    assert calls == [(["Source"], fmu_dir)] and run.status == "complete"
+    assert run.metrics["status"] == "complete" and run.out_dir == tmp_path / "out"
 
 
-def test_missing_builtin_without_hook_says_build_first(tmp_path, monkeypatch, capsys):
-    import types
+def test_missing_builtin_without_builder_says_build_first(tmp_path):
+    from uavcosim.api import run_scenario
+    from uavcosim.errors import InputError
+
+    with pytest.raises(InputError, match=r"Source not found in .*none; run `uavcosim build` first"):
+        run_scenario(_bare_scenario(tmp_path), tmp_path / "o", fmu_dir=tmp_path / "none", plots=False)
+
+
+def test_cli_builder_is_the_one_adapter_of_uavcosim_fmus():
+    """The library reaches our component build only through the builder the CLI injects."""
+    import ast
+    from pathlib import Path
 
     import uavcosim
 
-    fake = types.ModuleType("uavcosim.cmd_build")  # a build command without the ensure_built hook
-    fake.add_arguments = lambda parser: None
-    fake.run = lambda args: 0
-    monkeypatch.setitem(sys.modules, "uavcosim.cmd_build", fake)
-    monkeypatch.setattr(uavcosim, "cmd_build", fake, raising=False)
-    rc = main(["run", str(_bare_scenario(tmp_path)), "--fmu-dir", str(tmp_path / "none"), "--out", str(tmp_path / "o")])
-    err = capsys.readouterr().err
-    assert rc == 2 and "run `uavcosim build` first" in err and "Source" in err
+    pkg = Path(uavcosim.__file__).parent
+    importers = sorted(str(f.relative_to(pkg)) for f in pkg.rglob("*.py")
+                       if any(isinstance(n, (ast.Import, ast.ImportFrom)) and "uavcosim_fmus" in ast.unparse(n)
+                              for n in ast.walk(ast.parse(f.read_text()))))
+    assert importers == ["cmd_build.py"]
 
 
 def test_progress_lines_on_a_pipe():

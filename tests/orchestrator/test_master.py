@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from uavcosim.errors import InputError
-from uavcosim.master import Master, init_order, stepping_order, time_at
-from uavcosim.scenario import load_scenario
+from uavcosim.api import load_scenario
+from uavcosim.engine import Execution, init_order, stepping_order, time_at
+
 from uavcosim.system import load_system
 
 CHAIN = """
@@ -27,7 +28,7 @@ fmu = "{Copy}"
 
 def run(path, out=None, **kw):
     sc = load_scenario(path)
-    return Master(load_system(sc), out, **kw).run()
+    return Execution(load_system(sc), out, **kw).run()
 
 
 def scen(write_scenario, text, **fmt):
@@ -293,11 +294,12 @@ def test_stuck_and_schedule(write_scenario):
 
 
 def test_failure_keeps_rows_and_marks_failed(write_scenario, tmp_path):
-    from uavcosim.cmd_run import run_scenario
+    from uavcosim.api import run_scenario
 
     p = write_scenario(FAULT_BASE.replace("[components.b]", "[components.b]\nparameters = { fail_at = 0.05 }"))
     out = tmp_path / "fail"
-    res, data = run_scenario(p, out, plots=False)
+    run = run_scenario(p, out, plots=False)
+    res, data = run.execution, run.metrics
     assert res.status == "failed"
     assert "component 'b'" in res.message and "t = 0.05" in res.message and "deliberate failure" in res.message
     lines = (out / "results.csv").read_text().splitlines()
@@ -309,10 +311,11 @@ def test_failure_keeps_rows_and_marks_failed(write_scenario, tmp_path):
 
 
 def test_divergence_stops_the_run(write_scenario, tmp_path):
-    from uavcosim.cmd_run import run_scenario
+    from uavcosim.api import run_scenario
 
     p = write_scenario(FAULT_BASE.replace("step = 0.01", "step = 0.01\ndivergence_bound = 4.5"))
-    res, data = run_scenario(p, tmp_path / "div", plots=False)
+    run = run_scenario(p, tmp_path / "div", plots=False)
+    res, data = run.execution, run.metrics
     assert res.status == "diverged"
     assert "'s.y' = 5.0 at t = 0.04" in res.message
     assert data["status"] == "diverged"
@@ -320,7 +323,7 @@ def test_divergence_stops_the_run(write_scenario, tmp_path):
 
 
 def test_complete_run_writes_everything(write_scenario, tmp_path):
-    from uavcosim.cmd_run import run_scenario
+    from uavcosim.api import run_scenario
     from uavcosim.results import read_results
 
     p = write_scenario(FAULT_BASE + """
@@ -337,7 +340,8 @@ def test_complete_run_writes_everything(write_scenario, tmp_path):
     true_values = { "a.y" = 3.0 }
     """)
     out = tmp_path / "ok"
-    res, data = run_scenario(p, out, profile=True)
+    run = run_scenario(p, out, profile=True)
+    res, data = run.execution, run.metrics
     assert res.status == "complete"
     cols, arr = read_results(out / "results.csv")
     assert cols == ["time", "a.y", "b.y", "s.y"]
@@ -396,7 +400,7 @@ def test_role_names_in_connections_and_columns(write_scenario):
 
 
 def test_interrupt_keeps_rows_and_reraises(write_scenario, tmp_path):
-    from uavcosim.cmd_run import run_scenario
+    from uavcosim.api import run_scenario
 
     def progress(k, n):
         if k >= 5:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavcosim import metrics as M
-from uavcosim.scenario import FitnessSpec, MetricsSpec, TrackingSpec
+from uavcosim.model import FitnessSpec, MetricsSpec, TrackingSpec
 
 
 def test_fitness_eq43_hand_computed():

@@ -17,11 +17,10 @@ from uavcosim.roles import (
     available_roles,
     check_fmu,
     check_fmu_against_role,
-    compare_units,
     load_role,
-    parse_unit,
     suggest_names,
 )
+from uavcosim.fmi.units import compare_units, parse_unit
 
 REPO = Path(__file__).resolve().parents[2]
 SO = "binaries/linux64/PositionPD_slx.so"

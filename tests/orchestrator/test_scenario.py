@@ -2,7 +2,8 @@
 import pytest
 
 from uavcosim.errors import InputError
-from uavcosim.scenario import apply_overrides, load_scenario, parse_scenario, parse_set
+from uavcosim.api import load_scenario
+from uavcosim.load import load, parse_assignment
 
 BASE = """
 connections = ["s.y -> a.u"]
@@ -19,7 +20,7 @@ parameters = { gain = 2.0 }
 
 
 def msgs(path):
-    sc, problems = parse_scenario(path)
+    sc, problems = load(path)
     return sc, [p.message for p in problems if p.severity == "error"]
 
 
@@ -149,15 +150,15 @@ def test_invalid_toml(tmp_path):
 def test_overrides(tmp_path):
     p = tmp_path / "base.toml"
     p.write_text(BASE)
-    sc = apply_overrides(load_scenario(p), step=0.02, stop_time=2.0, coupling="jacobi", sets=["a.gain=3", "s.y0=-1.5"])
+    sc = load_scenario(p, step=0.02, stop_time=2.0, coupling="jacobi", overrides=["a.gain=3", "s.y0=-1.5"])
     assert (sc.step, sc.stop_time, sc.coupling) == (0.02, 2.0, "jacobi")
     assert sc.components["a"].parameters["gain"] == 3 and sc.components["s"].parameters["y0"] == -1.5
     with pytest.raises(InputError, match="unknown component 'b'"):
-        apply_overrides(load_scenario(p), sets=["b.gain=1"])
+        load_scenario(p, overrides=["b.gain=1"])
     with pytest.raises(InputError, match="multiple"):
-        apply_overrides(load_scenario(p), step=0.3)
-    assert parse_set("a.name=hello")[1] == "hello"
-    assert parse_set("a.flag=true")[1] is True
+        load_scenario(p, step=0.3)
+    assert parse_assignment("a.name=hello")[1] == "hello"
+    assert parse_assignment("a.flag=true")[1] is True
 
 
 def test_metrics_and_plots_parse(tmp_path):

@@ -13,8 +13,10 @@ from xml.etree import ElementTree as ET
 import pytest
 
 from uavcosim.errors import InputError
-from uavcosim.scenario import FaultEventSpec, FaultSpec, VarRef, load_scenario
-from uavcosim.ssp import PARAMETER_SET, export_ssp, fault_block_parameters, load_ssp, parse_ssp
+from uavcosim.api import load_scenario
+from uavcosim.load import load
+from uavcosim.model import FaultEventSpec, FaultSpec, VarRef
+from uavcosim.ssp import PARAMETER_SET, export_ssp, fault_block_parameters
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "scenarios" / "paper"
@@ -44,7 +46,7 @@ def _export(name: str, tmp_path: Path, fmu_dir: Path, **changes):
 
 def test_round_trip_nominal(tmp_path, fmu_dir):
     sc, out, rep = _export("nas_nominal.toml", tmp_path, fmu_dir)
-    back = load_ssp(out)
+    back = load_scenario(out)
     assert list(back.components) == list(sc.components) == rep.components
     assert (back.start_time, back.stop_time, back.step) == (sc.start_time, sc.stop_time, sc.step)
     assert back.coupling == "gauss-seidel" and back.faults == []
@@ -85,7 +87,7 @@ def test_ssd_has_what_libcosim_and_ecos_need(tmp_path, fmu_dir):
 
 def test_round_trip_faults_become_fault_blocks(tmp_path, fmu_dir):
     sc, out, rep = _export("nas_multifault.toml", tmp_path, fmu_dir)
-    back = load_ssp(out)
+    back = load_scenario(out)
     blocks = {f"fault_effectiveness_{a}": f"effectiveness_{a}" for a in "pqr"}
     assert rep.fault_blocks == blocks
     assert list(back.components) == list(sc.components) + list(blocks)
@@ -103,10 +105,11 @@ def test_round_trip_faults_become_fault_blocks(tmp_path, fmu_dir):
 
 
 def test_validate_accepts_the_exported_package(tmp_path, fmu_dir):
-    from uavcosim.cmd_validate import validate
+    from uavcosim.api import check_scenario
 
     _, out, _ = _export("nas_fault10.toml", tmp_path, fmu_dir)
-    problems, system = validate(out, fmu_dir, coupling="jacobi", build=False)
+    v = check_scenario(out, fmu_dir=fmu_dir, coupling="jacobi")
+    problems, system = v.problems, v.system
     assert system is not None and not [p for p in problems if p.severity == "error"]
     assert system.components["fault_effectiveness_p"].feedthrough
 
@@ -115,7 +118,7 @@ def test_multi_rate_component_gets_a_step_size_hint(tmp_path, fmu_dir):
     _, out, _ = _export("nas_fault10.toml", tmp_path, fmu_dir, steps={"plant": 0.01})
     with zipfile.ZipFile(out) as z:
         assert 'osp:StepSizeHint value="0.01"' in z.read("SystemStructure.ssd").decode()
-    back = load_ssp(out)
+    back = load_scenario(out)
     assert back.components["plant"].step == 0.01
     assert back.components["fault_effectiveness_p"].step == 0.01  # runs at its consumer's rate
     assert back.components["attitude"].step is None
@@ -156,14 +159,14 @@ def test_reading_bad_packages(tmp_path):
     bad = tmp_path / "bad.ssp"
     bad.write_text("not a zip")
     with pytest.raises(InputError, match="not an SSP package"):
-        parse_ssp(bad)
+        load(bad)
     nostop = tmp_path / "nostop.ssp"
     with zipfile.ZipFile(nostop, "w") as z:
         z.writestr("SystemStructure.ssd", '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
                    'SystemStructureDescription" version="1.0" name="s"><ssd:System name="s"><ssd:Elements>'
                    '<ssd:Component name="a" source="resources/a.fmu"/></ssd:Elements></ssd:System>'
                    '</ssd:SystemStructureDescription>')
-    sc, problems = parse_ssp(nostop)
+    sc, problems = load(nostop)
     assert sc is None
     text = "\n".join(str(p) for p in problems)
     assert "source 'resources/a.fmu' is not in the package" in text
@@ -178,7 +181,7 @@ def test_cli_export_ssp(tmp_path, fmu_dir, capsys):
                  "--stop-time", "12", "--set", "attitude.alpha=250.0"]) == 0
     text = capsys.readouterr().out
     assert "3 fault block(s)" in text and "fault_effectiveness_p: fault 'effectiveness_p'" in text
-    back = load_ssp(out)
+    back = load_scenario(out)
     assert back.stop_time == 12.0 and back.components["attitude"].parameters["alpha"] == 250.0
 
 

@@ -1,7 +1,7 @@
 """Bad scenarios: every problem at once, each naming the file, the entry and what was expected."""
 
 from uavcosim.cli import main
-from uavcosim.cmd_validate import validate
+from uavcosim.api import check_scenario
 
 GOOD = """
 connections = ["s.y -> a.u", "a.y -> b.u"]
@@ -19,7 +19,7 @@ fmu = "{Copy}"
 
 
 def errors(path, **kw):
-    problems, system = validate(path, build=False, **kw)
+    problems = check_scenario(path, **kw).problems
     return [p.message for p in problems if p.severity == "error"], [p.message for p in problems if p.severity == "warning"]
 
 
@@ -138,7 +138,7 @@ def test_validate_cli_ok_shows_order(write_scenario, capsys):
 
 
 def test_set_typo_is_reported_against_the_command_line(write_scenario):
-    errs, _ = errors(write_scenario(GOOD), sets=["a.gian=3"])
+    errs, _ = errors(write_scenario(GOOD), overrides=["a.gian=3"])
     assert any(e.startswith("--set a.gian=3: components.a.parameters.gian") and "did you mean 'gain'" in e for e in errs), errs
 
 

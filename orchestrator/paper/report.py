@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .results import read_results
+from ..errors import InputError
+from ..results import read_results
 
 PARAMS = ("I_R", "k_r", "delta")
 AXES = ("p", "q", "r")
@@ -40,7 +40,7 @@ class Experiment:
 
 
 @dataclass
-class RunResult:
+class ExperimentRun:
     experiment: Experiment
     out_dir: Path
     returncode: int
@@ -83,20 +83,20 @@ def experiments(manifest: dict, folder: Path, settings: list[str] | None = None)
 
 # --------------------------------------------------------------------------- running
 def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manifest: dict,
-            jobs: int = 2, log=print) -> list[RunResult]:
+            jobs: int = 2, log=print) -> list[ExperimentRun]:
     """Run each experiment in its own `uavcosim run` process, `jobs` at a time; show progress."""
     runs_dir.mkdir(parents=True, exist_ok=True)
     # The fine-step runs take far longer: start them first so two cores stay busy to the end.
     order = sorted(exps, key=lambda e: e.setting != "continuous")
 
-    def one(exp: Experiment) -> RunResult:
+    def one(exp: Experiment) -> ExperimentRun:
         out = runs_dir / exp.name
         cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
         if step is not None and manifest["settings"][exp.setting].get("step_option"):
             cmd += ["--step", repr(step)]
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, env=os.environ.copy())
-        res = RunResult(exp, out, proc.returncode, time.perf_counter() - t0, proc.stderr.strip())
+        res = ExperimentRun(exp, out, proc.returncode, time.perf_counter() - t0, proc.stderr.strip())
         metrics = out / "metrics.json"
         if metrics.is_file():
             res.metrics = json.loads(metrics.read_text())
@@ -115,7 +115,7 @@ def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manif
     return sorted(results, key=lambda r: key[r.experiment])
 
 
-def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[RunResult]:
+def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[ExperimentRun]:
     """RunResults from a previous report's runs/ folder (to re-render without re-running)."""
     results = []
     for e in exps:
@@ -124,24 +124,24 @@ def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[RunResult]:
         if not metrics.is_file():
             raise InputError(f"{metrics}: no previous run of {e.name} to reuse; run the report without --reuse")
         m = json.loads(metrics.read_text())
-        results.append(RunResult(e, out, 0, float(m.get("wall_time_s") or 0.0), m.get("message", ""), m))
+        results.append(ExperimentRun(e, out, 0, float(m.get("wall_time_s") or 0.0), m.get("message", ""), m))
     return results
 
 
 # --------------------------------------------------------------------------- numbers
-def fitness_of(r: RunResult, manifest: dict) -> dict | None:
+def fitness_of(r: ExperimentRun, manifest: dict) -> dict | None:
     if not r.metrics:
         return None
     return (r.metrics.get("metrics") or {}).get(manifest.get("fitness_metric", "rate_fitness"))
 
 
-def final_estimates(r: RunResult, manifest: dict) -> dict:
+def final_estimates(r: ExperimentRun, manifest: dict) -> dict:
     final = ((r.metrics or {}).get("metrics") or {}).get("final") or {}
     comp = manifest.get("estimate_prefix", "attitude")
     return {f"{p}_{kind}": final.get(f"{comp}.{p}_{kind}") for p in PARAMS for kind in ("hat", "eff")}
 
 
-def settled_max_error(r: RunResult, manifest: dict) -> float | None:
+def settled_max_error(r: ExperimentRun, manifest: dict) -> float | None:
     group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("settled_metric", "position_settled"))
     if not group:
         return None
@@ -149,7 +149,7 @@ def settled_max_error(r: RunResult, manifest: dict) -> float | None:
     return max(values) if values else None
 
 
-def rate_error_rms(r: RunResult | None, manifest: dict) -> tuple[float, float] | None:
+def rate_error_rms(r: ExperimentRun | None, manifest: dict) -> tuple[float, float] | None:
     """(whole run, first window) rms of the rate-error vector, from the 'rate_error' tracking group."""
     group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("rate_error_metric", "rate_error")) if r else None
     if not group or any(not isinstance(group.get(a), dict) for a in AXES):
@@ -329,7 +329,7 @@ def window_rms(s: Series | None, column: str, window) -> float | None:
 
 
 def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[str, str, str]]:
-    """(claim, verdict, evidence) from the numbers of one setting. by[(scheme, case)] -> RunResult."""
+    """(claim, verdict, evidence) from the numbers of one setting. by[(scheme, case)] -> ExperimentRun."""
     out = []
     tv = manifest["true_values"]
 
@@ -417,7 +417,7 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
     return out
 
 
-def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, command: str, step: float | None) -> Path:
+def write_report(manifest: dict, results: list[ExperimentRun], out_dir: Path, *, command: str, step: float | None) -> Path:
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     tv = manifest["true_values"]

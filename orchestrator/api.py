@@ -1,0 +1,202 @@
+"""The public library API of uavcosim: what the CLI commands call, and what other programs
+(campaigns, notebooks, tests) should call.
+
+* :func:`load_scenario` / :func:`validate`: the one loading path (merge, override, validate);
+* :func:`run_scenario`: run and write results.csv, metrics.json, fault_events.csv and plots;
+* :func:`export_ssp`, :func:`check_role`, :func:`describe_fmu`, :func:`fmu_path`.
+
+Our component FMUs are built only through an injected :data:`ComponentBuilder` (``builder=``):
+the library never imports ``uavcosim_fmus``; the CLI passes
+:func:`uavcosim.cmd_build.ensure_built`, the one place that adapts ``uavcosim_fmus.build``.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Literal
+
+from .errors import InputError
+from .model import Scenario, is_bare_name, resolve_fmu_dir
+from .problems import Problem, errors_of, raise_if_errors
+
+ComponentBuilder = Callable[[list[str], Path], None]
+"""``builder(names, fmu_dir)``: build (or find up to date) into ``fmu_dir`` those of the bare
+component ``names`` it knows, and leave the others alone (they are then reported as missing).
+It may raise :class:`~uavcosim.errors.UavcosimError` with a user message."""
+
+Overrides = Iterable[str] | Mapping[str, Any]
+
+
+def load_scenario(path: Path | str, *, overrides: Overrides = (), step: float | None = None,
+                  stop_time: float | None = None, coupling: str | None = None) -> Scenario:
+    """Read a scenario (``.toml`` with its ``extends``, or an ``.ssp``), apply the overrides to the
+    merged document, validate once.
+
+    ``overrides``: ``"key=value"`` strings (as ``--set``; the value read as TOML) or a mapping
+    key -> Python value. Keys: ``comp.var`` (parameter/start value), ``simulation.<key>``,
+    ``faults.<name>.<param>``, ``faults.<name>.events[<i>].<param>`` (a fault by its ``name``,
+    default ``<type>@<target>``). ``step``/``stop_time``/``coupling`` are ``simulation.*``.
+    Raises :class:`~uavcosim.errors.InputError` naming file, key and what was expected; its
+    ``problems`` lists every finding."""
+    from .load import load
+
+    sc, problems = load(path, overrides=overrides, step=step, stop_time=stop_time, coupling=coupling)
+    raise_if_errors(problems, f"{path}: invalid scenario")
+    assert sc is not None
+    return sc
+
+
+@dataclass
+class Validation:
+    """What :func:`check_scenario` found: every problem, and what could be built."""
+
+    problems: list[Problem]
+    scenario: Scenario | None
+    system: Any = None  # uavcosim.system.System, if the scenario fits its FMUs
+    plan: Any = None  # uavcosim.engine.plan.Plan, if the system could be planned
+
+    @property
+    def errors(self) -> list[Problem]:
+        return errors_of(self.problems)
+
+
+def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, overrides: Overrides = (),
+                   step: float | None = None, stop_time: float | None = None, coupling: str | None = None,
+                   builder: ComponentBuilder | None = None) -> Validation:
+    """Everything checkable before instantiating anything: the scenario, then against the FMUs'
+    model descriptions, then the plan. InputError only for a file that cannot be read at all."""
+    from .engine.plan import make_plan
+    from .errors import RunError
+    from .load import load
+    from .system import check_system
+
+    if isinstance(path_or_scenario, Scenario):
+        sc, problems = path_or_scenario, []
+    else:
+        sc, problems = load(path_or_scenario, overrides=overrides, step=step, stop_time=stop_time, coupling=coupling)
+    if sc is None:
+        return Validation(problems, None)
+    if builder is not None:
+        try:
+            ensure_components(sc, fmu_dir, builder)
+        except InputError:
+            pass  # reported below, per component, by check_system
+    system, more = check_system(sc, fmu_dir)
+    problems = problems + more
+    if system is None:
+        return Validation(problems, sc)
+    try:
+        plan = make_plan(system)
+    except RunError as exc:  # a connection the master cannot carry
+        return Validation(problems + [Problem("error", str(exc))], sc, system)
+    return Validation(problems, sc, system, plan)
+
+
+def validate(path_or_scenario: Path | str | Scenario, **kw) -> list[Problem]:
+    """Every problem :func:`check_scenario` finds (errors and warnings, the plan's warnings
+    about delayed connections last); same keywords."""
+    v = check_scenario(path_or_scenario, **kw)
+    return v.problems + ([Problem("warning", w) for w in v.plan.warnings] if v.plan is not None else [])
+
+
+def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -> None:
+    """Let ``builder`` build the scenario's bare-named components, then insist that each exists."""
+    fmu_dir = resolve_fmu_dir(fmu_dir)
+    bare = sorted({c.builtin for c in sc.components.values() if c.builtin})
+    if not bare:
+        return
+    if builder is not None:
+        builder(bare, Path(fmu_dir))
+    missing = sorted({c.builtin for c in sc.components.values() if c.builtin and not c.resolve_fmu(fmu_dir).is_file()})
+    if missing:
+        raise InputError(
+            f"{sc.path}: component FMU(s) {', '.join(missing)} not found in {fmu_dir}; run `uavcosim build` first "
+            "(or pass --fmu-dir / set UAVCOSIM_FMU_DIR)"
+        )
+
+
+@dataclass
+class RunResult:
+    """The outcome of :func:`run_scenario`. ``metrics`` is the metrics.json document exactly as
+    written; ``execution`` the engine's result (columns, data, fault events, profile)."""
+
+    status: Literal["complete", "failed", "diverged"]
+    message: str
+    metrics: dict[str, Any]
+    wall_time: float
+    out_dir: Path
+    execution: Any  # uavcosim.engine.ExecutionResult
+
+    @property
+    def t_end(self) -> float:
+        return self.execution.t_end
+
+
+def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = None, *, fmu_dir=None,
+                 progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
+                 profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
+                 overrides: Overrides = ()) -> RunResult:
+    """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
+    ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
+    fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
+    computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError.
+
+    ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
+    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``)."""
+    from . import run_outputs
+    from .engine import Execution
+    from .system import load_system
+
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides=overrides)
+    out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
+    ensure_components(sc, fmu_dir, builder)
+    system = load_system(sc, fmu_dir)
+    execution = Execution(system, out, profile=profile, progress=progress, warn=warn)
+    run_outputs.prepare(out, sc)
+    try:
+        res = execution.run()
+    except BaseException as exc:  # interrupted (Ctrl-C) or an internal error: results.csv keeps the rows so far
+        run_outputs.interrupted(out, sc, exc)
+        raise
+    doc = run_outputs.finish(out, system, res, plots=plots)
+    return RunResult(res.status, res.message, doc, res.wall_time, out, res)
+
+
+def export_ssp(scenario: Scenario | Path | str, out: Path | str, *, fmu_dir=None, builder: ComponentBuilder | None = None,
+               overrides: Overrides = (), step: float | None = None, stop_time: float | None = None):
+    """Write the scenario's system as an SSP 1.0 package (faults as FaultBlock FMUs); returns
+    :class:`uavcosim.ssp.ExportReport`. ``builder`` also builds FaultBlock when faults need it."""
+    from .ssp import FAULT_BLOCK
+    from .ssp import export_ssp as _export
+
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides=overrides, step=step, stop_time=stop_time)
+    if builder is not None:
+        ensure_components(sc, fmu_dir, builder)
+        if sc.faults and not (resolve_fmu_dir(fmu_dir) / f"{FAULT_BLOCK}.fmu").is_file():
+            builder([FAULT_BLOCK], resolve_fmu_dir(fmu_dir))
+    return _export(sc, out, fmu_dir)
+
+
+def check_role(fmu: Path | str, role: str, *, mapping: Mapping[str, str] | None = None,
+               units: Mapping[str, str] | None = None, macro_step: float = 0.005) -> list[Problem]:
+    """Can the FMU play ``role`` (plant, trajectory, position_controller, attitude_controller)?
+    Reads only its model description and file list. Problems carry ``kind``/``variable``/``suggestion``."""
+    from .roles import check_fmu, load_role
+
+    return check_fmu(fmu, load_role(role), mapping=mapping, units=units, macro_step=macro_step)
+
+
+def fmu_path(name_or_path: str, fmu_dir=None) -> Path:
+    """An FMU path as given, or a built component's bare name resolved in ``fmu_dir``."""
+    path = Path(name_or_path)
+    if is_bare_name(name_or_path) and not path.exists():
+        return resolve_fmu_dir(fmu_dir) / f"{name_or_path}.fmu"
+    return path
+
+
+def describe_fmu(path: Path | str, show_all: bool = False) -> str:
+    """An FMU's interface as text (``uavcosim info``), read through the one model-description reader."""
+    from .fmi.describe import describe
+
+    return describe(Path(path), show_all)

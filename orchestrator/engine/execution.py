@@ -1,0 +1,206 @@
+"""The execution: runs one checked system once, from loading the FMUs to freeing them.
+
+It owns the parts: the :class:`~uavcosim.engine.plan.Plan` and
+:class:`~uavcosim.engine.plan.Layout` (computed at construction, no FMU needed), the
+:class:`~uavcosim.engine.manipulators.Manipulators` (faults), the observers (recorder, results
+writer, progress, profiler) and the algorithm's loop. Whatever happens, what was computed is
+kept and every instance is freed; an FMU error or a results file that could not be written makes
+the run ``failed``, a value beyond the divergence bound ``diverged``.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import RunError
+from ..fmi.instance import Instance
+from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
+from ..system import System
+from . import algorithm
+from .manipulators import Manipulators
+from .observers import Profiler, Recorder
+from .plan import make_layout, make_plan, time_at
+
+
+@dataclass
+class ExecutionResult:
+    status: str  # complete | failed | diverged
+    message: str
+    columns: list[str]
+    data: np.ndarray
+    wall_time: float
+    steps_done: int
+    n_steps: int
+    t_end: float
+    order: list[str]
+    init_order: list[str]
+    delayed: list[str]
+    fault_events: list[dict[str, Any]]
+    warnings: list[str] = field(default_factory=list)
+    profile: dict[str, Any] | None = None
+    loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
+
+    @property
+    def simulated_time(self) -> float:
+        return self.t_end - (self.data[0, 0] if len(self.data) else self.t_end)
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[:, self.columns.index(name)]
+
+
+class _Outcome:
+    """The run's status as it develops (an FMU error, a divergence, a writer failure)."""
+
+    def __init__(self):
+        self.status, self.message = "complete", ""
+        self.k_done = 0
+        self.loop_time = 0.0
+        self.profile: dict[str, Any] | None = None
+
+    def fail(self, message: str) -> None:
+        if self.status == "failed":
+            self.message += f"; {message}"
+        else:
+            self.status, self.message = "failed", (f"{self.message}; then {message}" if self.message else message)
+
+
+class Execution:
+    """Run a :class:`~uavcosim.system.System` (a scenario checked against its FMUs)."""
+
+    def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
+                 progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
+                 logging_on: bool = True, background_writer: bool | None = None):
+        self.system = system
+        self.sc = system.scenario
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.profile = profile
+        self.progress = progress
+        self.warn_cb = warn
+        self.logging_on = logging_on
+        self.background_writer = background_writer  # None: a forked writer process where possible
+        self.plan = make_plan(system)
+        self.layout = make_layout(system, self.plan)
+        self.warnings: list[str] = []
+        for w in self.plan.warnings:
+            self._warn(w)
+
+    @property
+    def order(self) -> list[str]:
+        return self.plan.order
+
+    def _warn(self, msg: str) -> None:
+        self.warnings.append(msg)
+        if self.warn_cb is not None:
+            self.warn_cb(msg)
+
+    def run(self) -> ExecutionResult:
+        sc = self.sc
+        t0, h, N = sc.start_time, sc.step, sc.n_steps
+        wall0 = _time.perf_counter()
+        insts: dict[str, Instance] = {}
+        manipulators = Manipulators(self.system)
+        out, state = _Outcome(), algorithm.LoopState()
+        recorder: Recorder | None = None
+        self._recorder = None
+        writer = None
+        reraise: BaseException | None = None
+        try:
+            if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
+                self.out_dir.mkdir(parents=True, exist_ok=True)
+                writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+            for name in sc.components:
+                insts[name] = Instance(self.system.components[name], self.logging_on)
+            recorder = self._steps(insts, manipulators, writer, out, state)
+        except (RunError, KeyboardInterrupt, Exception) as exc:
+            reraise = self._on_error(exc, recorder, out, state)
+        finally:
+            self._finish(writer, insts, out)
+        events = manipulators.events()
+        if self.out_dir is not None:
+            write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
+        if reraise is not None:
+            raise reraise
+        columns = self.layout.columns
+        data = recorder.data() if recorder is not None else np.zeros((0, max(1, len(columns))))
+        return ExecutionResult(
+            status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
+            steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
+            init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
+            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time,
+        )
+
+    def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> Recorder:
+        """Bind, initialise, loop, record the final row; the outcome goes into ``out``."""
+        sc, layout = self.sc, self.layout
+        t0, h, N = sc.start_time, sc.step, sc.n_steps
+        tf = time_at(t0, h, N)
+        slots, sig = algorithm.bind(self.system, layout, insts, manipulators)
+        profiler = None
+        if self.profile:
+            profiler = Profiler()
+            profiler.wrap(slots)
+        if writer is not None:
+            writer.start(layout.columns)
+        algorithm.initialise(self.system, self.plan, insts, slots, layout, sig, t0, tf)
+        rec_idx = np.array(layout.rec_idx, dtype=np.intp)
+        n_fast = len(layout.rec_idx)
+        slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
+        recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer)
+        rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
+        bad = None
+        try:
+            bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
+                                     jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
+                                     rec_every=rec_every, progress=self.progress, state=state)
+        finally:
+            out.k_done = state.k_done
+            if state.loop_t0 is not None:
+                out.loop_time = _time.perf_counter() - state.loop_t0
+        if bad is None:
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf)  # the final row, at t_stop
+            bad = recorder.check_and_flush()
+            if self.progress is not None:
+                self.progress(N, N)
+        else:
+            recorder.flush()
+        if bad:
+            out.status, out.message = "diverged", f"diverged: {bad}"
+            out.k_done = int(round((recorder.bad_t - t0) / h))
+        if profiler is not None:
+            out.profile = profiler.report(out.loop_time, out.k_done)
+        return recorder
+
+    def _on_error(self, exc: BaseException, recorder: Recorder | None, out: _Outcome, state) -> BaseException | None:
+        """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
+        recorder = recorder or getattr(self, "_recorder", None)
+        reraise = None
+        if isinstance(exc, RunError):
+            out.status, out.message = "failed", str(exc)
+        else:
+            out.status, out.message = "failed", f"interrupted: {type(exc).__name__}: {exc}"
+            reraise = exc
+        if recorder is not None:
+            bad = recorder.check_and_flush()
+            if bad and reraise is None:  # the values had already left the bound before the FMU gave up
+                out.status, out.message = "diverged", f"diverged: {bad} (then: {exc})"
+                out.k_done = int(round((recorder.bad_t - self.sc.start_time) / self.sc.step))
+        return reraise
+
+    def _finish(self, writer, insts: dict[str, Instance], out: _Outcome) -> None:
+        """Close the writer (its failure fails the run), report FMU warnings, free every instance."""
+        fmu_failed = out.status == "failed"  # a failed FMU is freed without fmi2Terminate
+        if writer is not None:
+            try:
+                writer.close()
+            except RunError as exc:
+                out.fail(str(exc))
+        for inst in insts.values():
+            if inst.warnings or inst.warn_calls:
+                last = next((m for m in reversed(inst.log) if m.startswith("[WARNING]")), "(no message)")
+                self._warn(f"component '{inst.name}': {inst.warn_calls} FMI call(s) returned fmi2Warning, "
+                           f"{inst.warnings} warning message(s) logged; last: {last}")
+            inst.terminate_and_free(terminate=not fmu_failed)

@@ -1,0 +1,110 @@
+"""Observers of a run: the recorder (rows, divergence check, hand-off to the results writer) and
+the profiler. Progress is a plain callback ``progress(k, n_steps)`` (e.g.
+:class:`uavcosim.progress.Progress`); the CSV writers are in :mod:`uavcosim.results`.
+"""
+from __future__ import annotations
+
+import time as _time
+from typing import Any
+
+import numpy as np
+
+
+class Recorder:
+    """Recorded rows between flushes: a preallocated batch, checked for divergence every few rows
+    and handed to the writer (and kept for the metrics) when full or at the end."""
+
+    FLUSH_ROWS = 500  # rows per write to results.csv
+    CHECK_ROWS = 25  # rows per divergence check (a multiple divides FLUSH_ROWS)
+
+    def __init__(self, columns: list[str], n_recorded: int, bound: float, writer, rows: int | None = None):
+        rows = rows or self.FLUSH_ROWS
+        self.columns = columns
+        self.batch = np.empty((rows, len(columns)))
+        self.rows = [self.batch[i, 1:1 + n_recorded] for i in range(rows)]  # preallocated row views
+        self.tcol = self.batch[:, 0]
+        self.size = rows
+        self.bound = bound
+        self.writer = writer
+        self.blocks: list[np.ndarray] = []
+        self.nb = 0  # rows filled
+        self.checked = 0  # rows already checked for divergence
+        self.bad_t: float | None = None
+
+    def check(self) -> str | None:
+        """Divergence check of the unchecked rows; on a hit, drop the rows after it."""
+        nb, lo = self.nb, self.checked
+        self.checked = nb
+        if nb <= lo:
+            return None
+        blk = self.batch[lo:nb, 1:]
+        ok = np.abs(blk) <= self.bound  # False for nan too
+        if ok.all():
+            return None
+        i, j = np.argwhere(~ok)[0]
+        self.nb = self.checked = lo + int(i) + 1
+        self.bad_t = float(self.tcol[lo + i])
+        return f"'{self.columns[j + 1]}' = {float(blk[i, j])!r} at t = {self.bad_t:.9g} s (bound {self.bound:g})"
+
+    def flush(self) -> None:
+        if self.nb:
+            blk = self.batch[:self.nb].copy()
+            self.blocks.append(blk)
+            if self.writer is not None:
+                self.writer.write_block(blk)
+        self.nb = self.checked = 0
+
+    def check_and_flush(self) -> str | None:
+        bad = self.check()
+        self.flush()
+        return bad
+
+    def data(self) -> np.ndarray:
+        return np.vstack(self.blocks) if self.blocks else np.zeros((0, max(1, len(self.columns))))
+
+
+class Profiler:
+    """Time inside FMI calls: wraps each slot's FMI functions with a timer, so that the loop that
+    runs is the same loop, the same statuses and warnings, only slower by the timers."""
+
+    NOTE = "profiling adds two perf_counter calls per FMI call; overhead includes them"
+
+    def __init__(self):
+        self.times: dict[str, list] = {}  # component -> [set_s, do_step_s, get_s, do_step calls]
+
+    def wrap(self, slots: dict) -> None:
+        for name, cp in slots.items():
+            acc = self.times[name] = [0.0, 0.0, 0.0, 0]
+            cp.b_set = _timed(cp.b_set, acc, 0)
+            cp.b_step = _timed(cp.b_step, acc, 1, count=True)
+            cp.b_get = _timed(cp.b_get, acc, 2)
+            cp.io_in = [(_timed(fn, acc, 0), *rest) for fn, *rest in cp.io_in]
+            cp.io_out = [(_timed(fn, acc, 2), *rest) for fn, *rest in cp.io_out]
+
+    def report(self, loop_time: float, steps: int) -> dict[str, Any]:
+        per = {}
+        fmu_total = 0.0
+        for n, (s, d, g, calls) in self.times.items():
+            fmu_total += s + d + g
+            per[n] = {"set_s": s, "do_step_s": d, "get_s": g, "calls": calls, "us_per_call": 1e6 * (s + d + g) / max(1, calls)}
+        overhead = loop_time - fmu_total
+        return {
+            "loop_s": loop_time, "fmu_s": fmu_total, "overhead_s": overhead, "steps": steps,
+            "overhead_us_per_step": 1e6 * overhead / max(1, steps),
+            "fmu_us_per_step": 1e6 * fmu_total / max(1, steps),
+            "components": per, "note": self.NOTE,
+        }
+
+
+def _timed(fn, acc: list, i: int, count: bool = False):
+    pc = _time.perf_counter
+
+    def call(*args):
+        a = pc()
+        code = fn(*args)
+        acc[i] += pc() - a
+        if count:
+            acc[3] += 1
+        return code
+
+    return call

@@ -1,0 +1,214 @@
+"""One instantiated FMU: fmpy's ``FMU2Slave`` with a logger that keeps the FMU's last messages,
+status checks that raise :class:`~uavcosim.errors.RunError` naming the component, the time and
+the FMU's log, and the raw ctypes entry points for the hot loop.
+
+The only module that uses fmpy's private API (``FMU2Slave._functions``, ``fmpy.logging``,
+``fmpy.fmi1.FMICallException``); pyproject.toml bounds fmpy's version for that reason.
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+from ..errors import RunError
+
+
+# --------------------------------------------------------------------------------------------
+# instances
+
+# FMUs are extracted once per process and the folders kept until the process exits: FMUs that run
+# Python inside this interpreter (pythonfmu) leave modules in sys.modules that point into their
+# folder, and a later instance (of the same or another FMU bundling the same package) may import
+# more from there. Deleting the folder after a run would break the next run in the same process.
+_EXTRACTED: dict[tuple, Path] = {}
+_EXTRACT_ROOT: list[Path] = []
+
+
+def extracted(path: Path) -> Path:
+    """The folder where ``path`` is extracted (once per process, per file version)."""
+    from fmpy import extract
+
+    path = Path(path).resolve()
+    if path.is_dir():  # an extracted FMU is used where it is
+        return path
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    d = _EXTRACTED.get(key)
+    if d is not None and d.is_dir():
+        return d
+    if not _EXTRACT_ROOT:
+        import atexit
+        import tempfile
+
+        root = Path(tempfile.mkdtemp(prefix="uavcosim_fmus_"))
+        _EXTRACT_ROOT.append(root)
+        atexit.register(shutil.rmtree, root, True)
+    d = _EXTRACT_ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}"
+    extract(str(path), unzipdir=str(d))
+    _EXTRACTED[key] = d
+    return d
+
+
+def _bare(fn):
+    """A ctypes function at the address of ``fn`` returning c_int, without argument conversion."""
+    f = ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(fn, ctypes.c_void_p).value)
+    f.argtypes = None
+    return f
+
+
+class Instance:
+    """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
+
+    LOG_KEEP = 20
+
+    # categories asked for with fmi2SetDebugLogging when the FMU declares them (problems, not chatter)
+    PROBLEM_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
+
+    def __init__(self, cm, logging_on: bool = True):
+        """``cm``: a :class:`~uavcosim.system.ComponentModel` (name, path, md)."""
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy import calloc, free
+
+        self.cm = cm
+        self.name = cm.name
+        self.log: collections.deque = collections.deque(maxlen=self.LOG_KEEP)
+        self.warnings = 0  # warning messages logged
+        self.warn_calls = 0  # FMI calls that returned fmi2Warning (counted by the master's loop)
+        self.unzip_dir = None
+        self.fmu = None
+        try:
+            self.unzip_dir = extracted(cm.path)
+            self.fmu = FMU2Slave(
+                guid=cm.md.guid,
+                unzipDirectory=str(self.unzip_dir),
+                modelIdentifier=cm.md.coSimulation.modelIdentifier,
+                instanceName=cm.name,
+            )
+        except Exception as exc:
+            self.cleanup()
+            raise RunError(f"component '{cm.name}' ({cm.path}): cannot load the FMU's shared library: {exc}") from None
+
+        def logger(env, instance_name, status, category, message):
+            label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
+            text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+            self.log.append(f"[{label}] {text}")
+            if status == 1:
+                self.warnings += 1
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # pragma: no cover - proxy only formats variadic messages
+            pass
+        self._callbacks = callbacks
+        self._logger = logger
+        self.t = math.nan
+        self.phase = "instantiate"
+        self.call("instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=logging_on))
+        declared = [c.name for c in (cm.md.logCategories or [])]
+        wanted = [c for c in self.PROBLEM_CATEGORIES if c in declared]
+        if logging_on and wanted:
+            self.call("fmi2SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
+        # raw entry points (status returned, not raised) for the hot loop
+        f = self.fmu._functions
+        self.c = self.fmu.component
+        self.raw_set_real = f["fmi2SetReal"]
+        self.raw_get_real = f["fmi2GetReal"]
+        self.raw_do_step = f["fmi2DoStep"]
+        # the same entry points without argtypes, for the hot loop: callers pass ready ctypes
+        # objects (c_void_p component, c_size_t counts, c_double times), which saves the per-call
+        # argument conversion (about 0.5 us per call)
+        self.bare_set_real = _bare(self.raw_set_real)
+        self.bare_get_real = _bare(self.raw_get_real)
+        self.bare_do_step = _bare(self.raw_do_step)
+        self.c_obj = ctypes.c_void_p(self.c)
+
+    def bare(self, name: str):
+        """An FMI function of this FMU without argument conversion (see ``bare_set_real``)."""
+        return _bare(self.fmu._functions[name])
+
+    # -- error reporting
+
+    def log_text(self) -> str:
+        if not self.log:
+            return "the FMU logged nothing"
+        return "FMU log (last messages):\n    " + "\n    ".join(self.log)
+
+    def fail(self, what: str, status: int | None = None, t: float | None = None) -> RunError:
+        t = self.t if t is None else t
+        label = {2: "discard", 3: "error", 4: "fatal"}.get(status, str(status)) if status is not None else ""
+        when = f"at t = {t:.9g} s" if not math.isnan(t) else f"during {self.phase}"
+        st = f" with status {status} ({label})" if status is not None else ""
+        return RunError(f"component '{self.name}' ({self.cm.path.name}): {what} failed{st} {when}; {self.log_text()}")
+
+    def call(self, what: str, fn):
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return fn()
+        except FMICallException as exc:
+            raise self.fail(exc.function, exc.status) from None
+        except RunError:
+            raise
+        except Exception as exc:
+            raise self.fail(f"{what} ({exc})") from None
+
+    def check(self, status: int, what: str, t: float) -> None:
+        if status > 1:
+            raise self.fail(what, status, t)
+
+    # -- setting start values (typed)
+
+    def set_value(self, v, value: Any) -> None:
+        fmu = self.fmu
+        if v.type == "Real":
+            self.call(f"fmi2SetReal({v.name})", lambda: fmu.setReal([v.vr], [float(value)]))
+        elif v.type in ("Integer", "Enumeration"):
+            self.call(f"fmi2SetInteger({v.name})", lambda: fmu.setInteger([v.vr], [int(value)]))
+        elif v.type == "Boolean":
+            self.call(f"fmi2SetBoolean({v.name})", lambda: fmu.setBoolean([v.vr], [bool(value)]))
+        else:
+            self.call(f"fmi2SetString({v.name})", lambda: fmu.setString([v.vr], [str(value)]))
+
+    def get_value(self, v) -> Any:
+        fmu = self.fmu
+        if v.type == "Real":
+            return self.call(f"fmi2GetReal({v.name})", lambda: fmu.getReal([v.vr]))[0]
+        if v.type in ("Integer", "Enumeration"):
+            return self.call(f"fmi2GetInteger({v.name})", lambda: fmu.getInteger([v.vr]))[0]
+        if v.type == "Boolean":
+            return self.call(f"fmi2GetBoolean({v.name})", lambda: fmu.getBoolean([v.vr]))[0]
+        return self.call(f"fmi2GetString({v.name})", lambda: fmu.getString([v.vr]))[0]
+
+    def terminate_and_free(self, terminate: bool = True) -> None:
+        if self.fmu is None:
+            return
+        try:
+            if terminate:
+                self.fmu.terminate()
+        except Exception:
+            pass
+        try:
+            self.fmu.freeInstance()
+        except Exception:
+            pass
+        self.fmu = None
+        self.cleanup()
+
+    def cleanup(self) -> None:
+        self.unzip_dir = None  # the folder stays until the process exits (see `extracted`)

@@ -1,0 +1,77 @@
+"""The one model-description reader and its policy.
+
+Policy (one for every command: ``run``, ``validate``, ``info``, ``check``, SSP export):
+
+* refused (InputError): not an FMU archive (a ZIP with ``modelDescription.xml``) or extracted
+  FMU directory; XML that fmpy cannot read; not FMI 2.0; no Co-Simulation interface;
+* read, with findings: departures from the standard that do not stop us from using the FMU
+  (schema details, units without UnitDefinitions, Integer variables declared continuous, ...:
+  common in exported FMUs). :func:`standard_findings` lists them (fmpy's validator);
+  ``uavcosim check`` reports them as warnings, nothing refuses an FMU for them.
+
+So ``info`` and ``check`` never disagree about whether an FMU is readable.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from ..errors import InputError
+
+
+def read_model_description(path: Path | str):
+    """fmpy's ``ModelDescription`` of an FMU, or InputError saying what is wrong with it."""
+    from fmpy import read_model_description as fmpy_read
+
+    path = Path(path)
+    if path.is_dir():
+        if not (path / "modelDescription.xml").is_file():
+            raise InputError(f"{path}: not an FMU: the directory has no modelDescription.xml")
+    elif not path.is_file():
+        raise InputError(f"{path}: FMU file does not exist")
+    elif not zipfile.is_zipfile(path):
+        raise InputError(f"{path}: not an FMU (an FMU is a ZIP archive with a modelDescription.xml)")
+    else:
+        with zipfile.ZipFile(path) as z:
+            if "modelDescription.xml" not in z.namelist():
+                raise InputError(f"{path}: not an FMU: the archive has no modelDescription.xml")
+    try:
+        md = fmpy_read(str(path), validate=False)
+    except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
+        raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from None
+    if not str(md.fmiVersion).startswith("2."):
+        raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 Co-Simulation FMUs are supported")
+    if md.coSimulation is None:
+        raise InputError(f"{path}: the FMU does not support Co-Simulation (only Model Exchange); a Co-Simulation FMU is needed")
+    return md
+
+
+def unit_of(v) -> str | None:
+    """A variable's unit: its own, else its declared type's, else None."""
+    if getattr(v, "unit", None):
+        return v.unit
+    dt = getattr(v, "declaredType", None)
+    return getattr(dt, "unit", None) or None
+
+
+def output_feedthrough(md) -> tuple[bool, str]:
+    """(feedthrough, why) from ModelStructure/Outputs: False only if every output declares dependencies=""."""
+    outs = list(md.outputs or [])
+    if not outs:
+        return True, "no ModelStructure/Outputs (FMI default: outputs depend on all inputs)"
+    inputs = {v.name for v in md.modelVariables if v.causality == "input"}
+    for u in outs:
+        if u.dependencies is None:
+            return True, f"output '{u.variable.name}' declares no dependencies (FMI default: depends on all inputs)"
+        deps = [d for d in u.dependencies if d.name in inputs]
+        if deps:
+            return True, f"output '{u.variable.name}' depends on input '{deps[0].name}'"
+    return False, 'every output declares dependencies="" on inputs'
+
+
+def standard_findings(path: Path | str) -> list[str]:
+    """Where the FMU departs from the FMI 2.0 standard (schema, names, ModelStructure, units), as
+    fmpy's validator words it; empty for a conforming FMU. Never raises for a readable FMU."""
+    from fmpy.validation import validate_fmu
+
+    return [" ".join(str(p).split()) for p in validate_fmu(str(path))]

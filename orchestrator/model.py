@@ -1,0 +1,223 @@
+"""The scenario model: what a validated scenario is, as dataclasses, and the format's constants.
+
+Built only by :mod:`uavcosim.load` (from a TOML file or an SSP package, after overrides); read
+by everything downstream. Nothing here reads files or touches an FMU.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .problems import file_of, key_text
+
+DEFAULT_STEP = 0.005
+DEFAULT_FMU_DIR = Path("build") / "fmus"
+DEFAULT_DIVERGENCE_BOUND = 1e9
+COUPLINGS = ("gauss-seidel", "jacobi")
+
+# fault type -> {parameter: default}; the one home of fault parameters and their defaults
+# (None: no default, the scenario must give it). Used by validation, the fault types and SSP export.
+FAULT_TYPES: dict[str, dict[str, Any]] = {
+    "gain": {"k": 1.0},
+    "bias": {"b": 0.0},
+    "stuck": {"value": None},
+    "drift": {"rate": 0.0},
+    "noise": {"sigma": 0.0},
+    "delay": {"steps": None, "delay": None},
+    "dropout": {"probability": 1.0},
+}
+FAULT_COMMON_KEYS = ("name", "target", "type", "start", "end", "events", "seed")
+
+
+def default_fault_name(ftype: str, target: str) -> str:
+    """A fault's name when the scenario gives none (overrides address faults by name)."""
+    return f"{ftype}@{target}"
+
+
+def is_multiple(x: float, h: float) -> bool:
+    """``x`` is a whole number (>= 1) of steps ``h`` (to 1e-9 relative)."""
+    n = round(x / h)
+    return n >= 1 and abs(x - n * h) <= 1e-9 * max(abs(x), h)
+
+
+def start_value_ok(v: Any) -> bool:
+    return isinstance(v, (bool, int, float, str)) and not (isinstance(v, float) and not math.isfinite(v))
+
+
+
+@dataclass
+class VarRef:
+    """``component.variable`` as written in the scenario (variable may be a role name)."""
+
+    component: str
+    variable: str
+
+    def __str__(self) -> str:
+        return f"{self.component}.{self.variable}"
+
+    @classmethod
+    def parse(cls, text: str) -> "VarRef | None":
+        text = text.strip()
+        if "." not in text:
+            return None
+        comp, var = text.split(".", 1)
+        comp, var = comp.strip(), var.strip()
+        if not comp or not var or re.search(r"\s", comp):
+            return None
+        return cls(comp, var)
+
+
+@dataclass
+class ComponentSpec:
+    name: str
+    fmu: str  # as written
+    fmu_path: Path | None  # resolved path, or None for a bare built-component name
+    builtin: str | None  # bare name (resolved against fmu_dir), or None
+    parameters: dict[str, Any] = field(default_factory=dict)
+    start: dict[str, Any] = field(default_factory=dict)
+    variables: dict[str, str] = field(default_factory=dict)  # role -> FMU name
+    units: dict[str, str] = field(default_factory=dict)
+    step: float | None = None
+    use_default_step: bool = False
+    feedthrough: bool | None = None
+    source: Path | None = None  # file that defined `fmu`
+
+    def start_values(self) -> dict[str, Any]:
+        values = dict(self.parameters)
+        values.update(self.start)
+        return values
+
+    def resolve_fmu(self, fmu_dir: Path | str | None = None) -> Path:
+        if self.fmu_path is not None:
+            return self.fmu_path
+        return Path(resolve_fmu_dir(fmu_dir)) / f"{self.builtin}.fmu"
+
+
+@dataclass
+class Connection:
+    src: VarRef
+    dst: VarRef
+    index: int
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.src} -> {self.dst}"
+
+
+@dataclass
+class FaultEventSpec:
+    time: float
+    active: bool
+    params: dict[str, Any]
+
+
+@dataclass
+class FaultSpec:
+    name: str
+    target: str  # as written
+    dst: VarRef  # the consumer input
+    src: VarRef | None  # producer output if the target was a connection string
+    type: str
+    params: dict[str, Any]
+    start: float | None
+    end: float | None
+    events: list[FaultEventSpec]
+    seed: int
+    index: int
+
+
+@dataclass
+class RecordSpec:
+    variables: list[str] | None = None  # None: all outputs
+    add: list[str] = field(default_factory=list)
+    interval: float | None = None  # None: every macro step
+
+
+@dataclass
+class FitnessSpec:
+    name: str
+    window: tuple[float, float] | None
+    pairs: dict[str, tuple[str, str]]  # label -> (reference, actual)
+
+
+@dataclass
+class TrackingSpec:
+    name: str
+    pairs: dict[str, tuple[str, str]]
+    windows: list[tuple[float, float]] | None
+
+
+@dataclass
+class MetricsSpec:
+    fitness: list[FitnessSpec] = field(default_factory=list)
+    tracking: list[TrackingSpec] = field(default_factory=list)
+    final: list[str] = field(default_factory=list)
+
+    def variables(self) -> list[str]:
+        out: list[str] = []
+        for f in self.fitness:
+            for a, b in f.pairs.values():
+                out += [a, b]
+        for t in self.tracking:
+            for a, b in t.pairs.values():
+                out += [a, b]
+        out += self.final
+        return out
+
+
+@dataclass
+class PlotSpec:
+    title: str
+    file: str
+    panels: list[list[str]]
+    true_values: dict[str, float] = field(default_factory=dict)
+    window: tuple[float, float] | None = None
+
+
+@dataclass
+class Scenario:
+    path: Path
+    name: str
+    description: str
+    start_time: float
+    stop_time: float
+    step: float
+    coupling: str
+    order: list[str] | None
+    divergence_bound: float
+    tolerance: float | None
+    components: dict[str, ComponentSpec]
+    connections: list[Connection]
+    faults: list[FaultSpec]
+    record: RecordSpec
+    metrics: MetricsSpec
+    plots: list[PlotSpec]
+    files: list[Path] = field(default_factory=list)  # this file and every base it extends
+    provenance: dict[tuple, Path] = field(default_factory=dict, repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+    def where(self, *key) -> str:
+        """``file: key`` for messages about a key of the merged scenario."""
+        return f"{file_of(self.provenance, tuple(key), self.path)}: {key_text(key)}"
+
+
+def resolve_fmu_dir(fmu_dir: Path | str | None = None) -> Path:
+    """``--fmu-dir`` if given, else env ``UAVCOSIM_FMU_DIR``, else ``build/fmus`` (relative to CWD)."""
+    if fmu_dir:
+        return Path(fmu_dir)
+    env = os.environ.get("UAVCOSIM_FMU_DIR")
+    if env:
+        return Path(env)
+    return DEFAULT_FMU_DIR
+
+
+def is_bare_name(fmu: str) -> bool:
+    return not (fmu.endswith(".fmu") or "/" in fmu or "\\" in fmu)
+

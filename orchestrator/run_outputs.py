@@ -1,0 +1,84 @@
+"""The files of one run beside results.csv: metrics.json (assembled here), the plots, and the
+INCOMPLETE marker of a run that did not complete. Used by :func:`uavcosim.api.run_scenario`."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics as _metrics
+from .model import Scenario
+from .results import FAULT_EVENTS_CSV, METRICS_JSON, RESULTS_CSV, clear_incomplete, mark_incomplete, write_metrics
+
+
+def prepare(out_dir: Path, sc: Scenario) -> None:
+    """Remove a previous run's files (never leave them beside this one's) and mark the run in progress."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for stale in [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON] + [p.file for p in sc.plots]:
+        (out_dir / stale).unlink(missing_ok=True)
+    mark_incomplete(out_dir, "run in progress (or interrupted)")
+
+
+def interrupted(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
+    why = f"interrupted: {type(exc).__name__}: {exc}"
+    write_metrics(out_dir / METRICS_JSON, {"scenario": str(sc.path), "name": sc.name, "status": "failed", "message": why})
+    mark_incomplete(out_dir, why)
+
+
+def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
+    """Metrics and plots of a finished run (whatever its status); returns metrics.json's document."""
+    sc = system.scenario
+    data = summary_of(sc, res)
+    if len(res.data):
+        t = res.data[:, 0]
+        cols = {c: i for i, c in enumerate(res.columns)}
+
+        def get(name: str) -> np.ndarray:
+            return res.data[:, cols[system.column(name)]]
+
+        try:
+            data["metrics"] = _metrics.compute(sc.metrics, t, get)
+        except Exception as exc:  # a metric must never hide the run's outcome
+            data["metrics_error"] = f"{type(exc).__name__}: {exc}"
+        if plots and sc.plots:
+            from .plots import make_plots
+
+            suffix = "" if res.status == "complete" else f" ({res.status} at t = {res.t_end:g} s)"
+            try:
+                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events)]
+            except Exception as exc:
+                data["plots_error"] = f"{type(exc).__name__}: {exc}"
+    if res.profile:
+        data["profile"] = res.profile
+    write_metrics(out_dir / METRICS_JSON, data)
+    if res.status == "complete":
+        clear_incomplete(out_dir)
+    else:
+        mark_incomplete(out_dir, f"{res.status}: {res.message}")
+    return data
+
+
+def summary_of(sc: Scenario, res) -> dict[str, Any]:
+    """metrics.json's run description (the metrics are added by :func:`finish`)."""
+    sim_time = res.t_end - sc.start_time
+    return {
+        "scenario": str(sc.path),
+        "name": sc.name,
+        "status": res.status,
+        "message": res.message,
+        "wall_time_s": res.wall_time,
+        "simulated_time_s": sim_time,
+        "realtime_factor": (sim_time / res.wall_time) if res.wall_time > 0 else None,
+        "loop_time_s": res.loop_time,
+        "realtime_factor_loop": (sim_time / res.loop_time) if res.loop_time > 0 else None,
+        "steps": res.steps_done,
+        "steps_planned": res.n_steps,
+        "step_s": sc.step,
+        "coupling": sc.coupling,
+        "order": res.order,
+        "init_order": res.init_order,
+        "delayed_connections": res.delayed,
+        "warnings": res.warnings,
+        "metrics": {},
+    }

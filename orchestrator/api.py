@@ -11,10 +11,10 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
 from .errors import InputError
 from .model import Scenario, is_bare_name, resolve_fmu_dir

@@ -7,8 +7,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from .paper import report
 from .errors import RunError
+from .paper import report
 
 DEFAULT_MANIFEST = Path("scenarios") / "paper" / "report.toml"
 

@@ -60,7 +60,7 @@ class VarRef:
         return f"{self.component}.{self.variable}"
 
     @classmethod
-    def parse(cls, text: str) -> "VarRef | None":
+    def parse(cls, text: str) -> VarRef | None:
         text = text.strip()
         if "." not in text:
             return None

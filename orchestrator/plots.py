@@ -1,8 +1,8 @@
 """PNG figures from recorded results (matplotlib, Agg backend): one file per [[plots]] entry."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

@@ -17,10 +17,11 @@ import os
 import re
 import tomllib
 import zipfile
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Iterable, Literal, Mapping
+from typing import Literal
 
 from .errors import InputError
 from .fmi.model_description import read_model_description, standard_findings, unit_of
@@ -84,7 +85,7 @@ def _parse_role(name: str, data: dict, source: str) -> Role:
     return role
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_role(name: str) -> Role:
     """The role ``name`` from ``roles/<name>.toml``; :class:`InputError` if there is none."""
     path = ROLES_DIR / f"{name}.toml"

@@ -10,9 +10,10 @@ the run ``failed``, a value beyond the divergence bound ``diverged``.
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +63,8 @@ class _Outcome:
         self.profile: dict[str, Any] | None = None
 
     def fail(self, message: str) -> None:
+        if message in self.message:
+            return
         if self.status == "failed":
             self.message += f"; {message}"
         else:
@@ -104,8 +107,7 @@ class Execution:
         insts: dict[str, Instance] = {}
         manipulators = Manipulators(self.system)
         out, state = _Outcome(), algorithm.LoopState()
-        recorder: Recorder | None = None
-        self._recorder = None
+        self._recorder: Recorder | None = None  # set by _steps once recording can start
         writer = None
         reraise: BaseException | None = None
         try:
@@ -114,9 +116,9 @@ class Execution:
                 writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
             for name in sc.components:
                 insts[name] = Instance(self.system.components[name], self.logging_on)
-            recorder = self._steps(insts, manipulators, writer, out, state)
+            self._steps(insts, manipulators, writer, out, state)
         except (RunError, KeyboardInterrupt, Exception) as exc:
-            reraise = self._on_error(exc, recorder, out, state)
+            reraise = self._on_error(exc, out)
         finally:
             self._finish(writer, insts, out)
         events = manipulators.events()
@@ -125,6 +127,7 @@ class Execution:
         if reraise is not None:
             raise reraise
         columns = self.layout.columns
+        recorder = self._recorder
         data = recorder.data() if recorder is not None else np.zeros((0, max(1, len(columns))))
         return ExecutionResult(
             status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
@@ -133,7 +136,7 @@ class Execution:
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time,
         )
 
-    def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> Recorder:
+    def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> None:
         """Bind, initialise, loop, record the final row; the outcome goes into ``out``."""
         sc, layout = self.sc, self.layout
         t0, h, N = sc.start_time, sc.step, sc.n_steps
@@ -172,11 +175,10 @@ class Execution:
             out.k_done = int(round((recorder.bad_t - t0) / h))
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
-        return recorder
 
-    def _on_error(self, exc: BaseException, recorder: Recorder | None, out: _Outcome, state) -> BaseException | None:
+    def _on_error(self, exc: BaseException, out: _Outcome) -> BaseException | None:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
-        recorder = recorder or getattr(self, "_recorder", None)
+        recorder = self._recorder
         reraise = None
         if isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)

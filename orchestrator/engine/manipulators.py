@@ -6,7 +6,7 @@ another. The fault types themselves (pure transforms with a schedule) are in
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from .. import faults as _faults
 from ..system import System

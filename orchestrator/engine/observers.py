@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import RunError
+
 
 class Recorder:
     """Recorded rows between flushes: a preallocated batch, checked for divergence every few rows
@@ -47,12 +49,18 @@ class Recorder:
         return f"'{self.columns[j + 1]}' = {float(blk[i, j])!r} at t = {self.bad_t:.9g} s (bound {self.bound:g})"
 
     def flush(self) -> None:
-        if self.nb:
-            blk = self.batch[:self.nb].copy()
+        """Keep the filled rows and hand them to the writer. A writer that fails is dropped (its
+        RunError propagates once); the rows stay kept for the metrics."""
+        blk = self.batch[:self.nb].copy() if self.nb else None
+        self.nb = self.checked = 0
+        if blk is not None:
             self.blocks.append(blk)
             if self.writer is not None:
-                self.writer.write_block(blk)
-        self.nb = self.checked = 0
+                try:
+                    self.writer.write_block(blk)
+                except RunError:
+                    self.writer = None
+                    raise
 
     def check_and_flush(self) -> str | None:
         bad = self.check()

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from ..errors import RunError
 from ..system import System, Var
 
+
 @dataclass(frozen=True)
 class Edge:
     before: str
@@ -198,7 +199,7 @@ def make_layout(system: System, plan: Plan) -> Layout:
     slot: dict[tuple[str, str, str], int] = {}
     connected_in: dict[str, list[Var]] = {name: [] for name in sc.components}
     src_of: dict[tuple[str, str], tuple[str, Var]] = {}
-    for c, cs, vs, cd, vd in plan.conns:
+    for _c, cs, vs, cd, vd in plan.conns:
         connected_in[cd.name].append(vd)
         src_of[(cd.name, vd.name)] = (cs.name, vs)
     for name in connected_in:  # Real inputs first (one contiguous fmi2SetReal buffer), then Integer, Boolean
@@ -223,7 +224,7 @@ def make_layout(system: System, plan: Plan) -> Layout:
         parts[name] = (outs, lo, hi, nlo, nhi, connected_in[name], ilo)
     resolved = [(col, *system.var(col)) for col in record_list(system, plan)]
     extra: dict[str, list[Var]] = {name: [] for name in sc.components}
-    for col, cm, v in resolved:  # recorded Real variables not in sig yet get "extra" slots
+    for _col, cm, v in resolved:  # recorded Real variables not in sig yet get "extra" slots
         if v.type == "Real" and not any((cm.name, v.name, kind) in slot for kind in ("out", "in")) and v not in extra[cm.name]:
             extra[cm.name].append(v)
     for name in sc.components:
@@ -254,7 +255,7 @@ def record_list(system: System, plan: Plan) -> list[str]:
     names += [system.column(x) for x in sc.record.add]
     for f in sc.faults:
         names.append(system.column(f.dst))
-        for c, cs, vs, cd, vd in plan.conns:
+        for _c, cs, vs, cd, vd in plan.conns:
             if cd.name == f.dst.component and vd is system.var(f.dst)[1]:
                 names.append(f"{cs.name}.{vs.role}")
     names += [system.column(x) for x in sc.metrics.variables()]

@@ -16,7 +16,6 @@ from typing import Any
 
 from ..errors import RunError
 
-
 # --------------------------------------------------------------------------------------------
 # instances
 
@@ -70,6 +69,7 @@ class Instance:
 
     def __init__(self, cm, logging_on: bool = True):
         """``cm``: a :class:`~uavcosim.system.ComponentModel` (name, path, md)."""
+        from fmpy import calloc, free
         from fmpy.fmi2 import (
             FMU2Slave,
             fmi2CallbackAllocateMemoryTYPE,
@@ -77,7 +77,6 @@ class Instance:
             fmi2CallbackFunctions,
             fmi2CallbackLoggerTYPE,
         )
-        from fmpy import calloc, free
 
         self.cm = cm
         self.name = cm.name

@@ -23,6 +23,7 @@ from ..model import DEFAULT_STEP
 from ..problems import Problem, errors_of
 from .common import FMU_TYPE, SSD_NAME, XML_TYPES, q
 
+
 def _extract(path: Path) -> Path:
     """Unpack the package into ``<tmp>/uavcosim-ssp/<sha256 of the file>/`` (reused if there)."""
     digest = hashlib.sha256(path.read_bytes()).hexdigest()[:20]

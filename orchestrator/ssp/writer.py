@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
-from xml.sax.saxutils import quoteattr
 
 from ..errors import InputError
 from ..fmi.model_description import read_model_description, unit_of
@@ -25,8 +24,8 @@ from .common import (
     PARAMETER_SET,
     SSD_NAME,
     XML_TYPES,
+    q,
 )
-
 
 # --------------------------------------------------------------------------------------------
 # faults -> FaultBlock parameters
@@ -125,24 +124,31 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
     if out.suffix != ".ssp":
         raise InputError(f"{out}: the output file must end in .ssp")
     system = load_system(sc, fmu_dir)
-    h = sc.step
-
     comps: dict[str, _Comp] = {}
     for name, cm in system.components.items():
-        values = {}
-        for role, value in cm.spec.start_values().items():
-            v = cm.lookup(role)
-            values[v.name] = value
+        values = {cm.lookup(role).name: value for role, value in cm.spec.start_values().items()}
         comps[name] = _Comp(name, cm.path, cm.md, values, cm.step if cm.ratio > 1 else None)
+    links, fault_blocks = _links(sc, system, comps, Path(resolve_fmu_dir(fmu_dir)) / f"{FAULT_BLOCK}.fmu")
+    for a, av, b, bv in links:
+        comps[a].connectors[av] = None
+        comps[b].connectors[bv] = None
+    for comp in comps.values():
+        for var in comp.values:
+            comp.connectors[var] = None
+    ssd = _ssd(sc, comps, links)
+    _write_package(out, ssd, comps)
+    return ExportReport(out, list(comps), fault_blocks, len(links))
 
-    # faults: group by the connection they sit on, keep declaration order
-    links: list[tuple[str, str, str, str]] = []  # (src comp, src var, dst comp, dst var), FMU names
-    faults_on: dict[int, list[FaultSpec]] = {}
+
+def _links(sc: Scenario, system, comps: dict[str, _Comp], fb_path: Path) -> tuple[list[tuple[str, str, str, str]], dict[str, str]]:
+    """The SSD's connections (FMU names), with a FaultBlock instance spliced in for each fault;
+    adds the blocks to ``comps``. Returns (links, fault-block instance -> fault name)."""
+    faults_on: dict[int, list[FaultSpec]] = {}  # by the connection they sit on, in declaration order
     for f in sc.faults:
         cd, vd = system.var(f.dst)
         conn = next(c for c in sc.connections if c.dst.component == cd.name and system.var(c.dst)[1] is vd)
         faults_on.setdefault(conn.index, []).append(f)
-    fb_path = Path(resolve_fmu_dir(fmu_dir)) / f"{FAULT_BLOCK}.fmu"
+    links: list[tuple[str, str, str, str]] = []
     fb_md = None
     taken = set(comps)
     fault_blocks: dict[str, str] = {}
@@ -150,18 +156,15 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
         cs, vs = system.var(c.src)
         cd, vd = system.var(c.dst)
         chain = faults_on.get(c.index, [])
-        if not chain:
-            links.append((cs.name, vs.name, cd.name, vd.name))
-            continue
-        if fb_md is None:
+        if chain and fb_md is None:
             if not fb_path.is_file():
                 raise InputError(f"{fb_path}: the FaultBlock FMU is needed to export faults; run `uavcosim build` (or pass --fmu-dir)")
             fb_md = read_model_description(fb_path)
-        unit = vd.unit or vs.unit
         prev = (cs.name, vs.name)
         for f in chain:
             where = sc.where("faults", f.index)
             params = fault_block_parameters(f, where)  # refuses types it cannot represent
+            unit = vd.unit or vs.unit
             if unit is not None and unit != FAULT_BLOCK_UNIT:
                 raise InputError(f"{where}: fault '{f.name}' sits on a signal in '{unit}'; the FaultBlock FMU is declared in "
                                  f"'{FAULT_BLOCK_UNIT}' (torques), so the SSP would connect mismatched units")
@@ -174,96 +177,99 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
             links.append((prev[0], prev[1], inst, "u"))
             prev = (inst, "y")
         links.append((prev[0], prev[1], cd.name, vd.name))
+    return links, fault_blocks
 
-    for a, av, b, bv in links:
-        comps[a].connectors[av] = None
-        comps[b].connectors[bv] = None
-    for comp in comps.values():
-        for var in comp.values:
-            comp.connectors[var] = None
 
-    # units used, with base-unit exponents from the FMUs' UnitDefinitions
-    unit_defs: dict[str, Any] = {}
+def _el(parent: ET.Element | None, tag: str, **attrs: str) -> ET.Element:
+    """An element ``ssd:Component`` etc. (attributes in the given order)."""
+    el = ET.Element(q(tag), attrs) if parent is None else ET.SubElement(parent, q(tag), attrs)
+    return el
+
+
+def _ssd(sc: Scenario, comps: dict[str, _Comp], links) -> bytes:
+    """SystemStructure.ssd: ElementTree with the literal ``ssd:``/``ssc:``/``ssv:``/``osp:``
+    prefixes that libcosim and Ecos look elements up by."""
+    for prefix, uri in NS.items():
+        ET.register_namespace(prefix, uri)
+    unit_defs: dict[str, Any] = {}  # units used, with base-unit exponents from the FMUs' UnitDefinitions
     for comp in comps.values():
         for u in comp.md.unitDefinitions or []:
             unit_defs.setdefault(u.name, u)
-
     used_units: dict[str, None] = {}
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>']
-    ns = " ".join(f'xmlns:{p}="{uri}"' for p, uri in NS.items())
-    lines.append(f"<ssd:SystemStructureDescription {ns} name={quoteattr(sc.name)} version=\"1.0\" "
-                 f"generationTool=\"uavcosim export-ssp\">")
-    desc = f" description={quoteattr(sc.description)}" if sc.description else ""
-    lines.append(f"  <ssd:System name={quoteattr(sc.name)}{desc}>")
-    lines.append("    <ssd:Elements>")
+    root = _el(None, "ssd:SystemStructureDescription", name=sc.name, version="1.0", generationTool="uavcosim export-ssp")
+    system = _el(root, "ssd:System", name=sc.name, **({"description": sc.description} if sc.description else {}))
+    elements = _el(system, "ssd:Elements")
     for comp in comps.values():
-        mvars = _md_vars(comp.md)
-        lines.append(f"      <ssd:Component name={quoteattr(comp.name)} type=\"{FMU_TYPE}\" source=\"resources/{comp.name}.fmu\">")
-        lines.append("        <ssd:Connectors>")
-        for var in comp.connectors:
-            v = mvars[var]
-            if v.causality not in CONNECTOR_KINDS:
-                raise InputError(f"{sc.where('components', comp.name)}: '{var}' has causality '{v.causality}'; an SSP connector "
-                                 f"must be an input, output or parameter")
-            if v.type not in XML_TYPES:
-                raise InputError(f"{sc.where('components', comp.name)}: '{var}' is of type {v.type}; only Real, Integer, "
-                                 f"Boolean and String connectors are exported")
-            unit = unit_of(v) if v.type == "Real" else None
-            uattr = ""
-            if unit and unit in unit_defs:
-                uattr = f" unit={quoteattr(unit)}"
-                used_units[unit] = None
-            lines.append(f"          <ssd:Connector name={quoteattr(var)} kind=\"{v.causality}\"><ssc:{v.type}{uattr}/></ssd:Connector>")
-        lines.append("        </ssd:Connectors>")
-        if comp.values:
-            lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")
-            lines.append(f"          <ssv:ParameterSet version=\"1.0\" name=\"{PARAMETER_SET}\"><ssv:Parameters>")
-            for var, value in comp.values.items():
-                v = mvars[var]
-                unit = unit_of(v) if v.type == "Real" else None
-                uattr = f" unit={quoteattr(unit)}" if unit and unit in unit_defs else ""
-                lines.append(f"            <ssv:Parameter name={quoteattr(var)}><ssv:{v.type} value={quoteattr(_xml_value(v.type, value))}{uattr}/></ssv:Parameter>")
-            lines.append("          </ssv:Parameters></ssv:ParameterSet>")
-            lines.append("        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>")
-        if comp.step is not None:
-            lines.append(f"        <ssd:Annotations><ssc:Annotation type=\"{OSP_ANNOTATION}\"><osp:StepSizeHint value=\"{_fmt_real(comp.step)}\"/>"
-                         "</ssc:Annotation></ssd:Annotations>")
-        lines.append("      </ssd:Component>")
-    lines.append("    </ssd:Elements>")
-    lines.append("    <ssd:Connections>")
+        _component(sc, elements, comp, unit_defs, used_units)
+    conns = _el(system, "ssd:Connections")
     for a, av, b, bv in links:
-        lines.append(f"      <ssd:Connection startElement={quoteattr(a)} startConnector={quoteattr(av)} "
-                     f"endElement={quoteattr(b)} endConnector={quoteattr(bv)}/>")
-    lines.append("    </ssd:Connections>")
-    lines.append("  </ssd:System>")
+        _el(conns, "ssd:Connection", startElement=a, startConnector=av, endElement=b, endConnector=bv)
     if used_units:
-        lines.append("  <ssd:Units>")
+        units = _el(root, "ssd:Units")
         for name in used_units:
-            bu = unit_defs[name].baseUnit
-            attrs = ""
-            if bu is not None:
-                for b in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"):
-                    e = getattr(bu, b, 0) or 0
-                    if e:
-                        attrs += f' {b}="{int(e)}"'
-                if getattr(bu, "factor", 1.0) not in (None, 1.0):
-                    attrs += f' factor="{_fmt_real(bu.factor)}"'
-                if getattr(bu, "offset", 0.0) not in (None, 0.0):
-                    attrs += f' offset="{_fmt_real(bu.offset)}"'
-            lines.append(f"    <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit{attrs}/></ssc:Unit>")
-        lines.append("  </ssd:Units>")
-    lines.append(f"  <ssd:DefaultExperiment startTime=\"{_fmt_real(sc.start_time)}\" stopTime=\"{_fmt_real(sc.stop_time)}\">")
-    lines.append(f"    <ssd:Annotations><ssc:Annotation type=\"{OSP_ANNOTATION}\"><osp:Algorithm>"
-                 f"<osp:FixedStepAlgorithm baseStepSize=\"{_fmt_real(h)}\"/></osp:Algorithm></ssc:Annotation></ssd:Annotations>")
-    lines.append("  </ssd:DefaultExperiment>")
-    lines.append("</ssd:SystemStructureDescription>")
-    ssd = "\n".join(lines) + "\n"
-    ET.fromstring(ssd.encode())  # well-formed, or a bug here
+            _unit(units, name, unit_defs[name].baseUnit)
+    de = _el(root, "ssd:DefaultExperiment", startTime=_fmt_real(sc.start_time), stopTime=_fmt_real(sc.stop_time))
+    ann = _el(_el(de, "ssd:Annotations"), "ssc:Annotation", type=OSP_ANNOTATION)
+    _el(_el(ann, "osp:Algorithm"), "osp:FixedStepAlgorithm", baseStepSize=_fmt_real(sc.step))
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
+
+def _component(sc: Scenario, elements: ET.Element, comp: _Comp, unit_defs: dict, used_units: dict) -> None:
+    mvars = _md_vars(comp.md)
+    el = _el(elements, "ssd:Component", name=comp.name, type=FMU_TYPE, source=f"resources/{comp.name}.fmu")
+    connectors = _el(el, "ssd:Connectors")
+    for var in comp.connectors:
+        v = mvars[var]
+        if v.causality not in CONNECTOR_KINDS:
+            raise InputError(f"{sc.where('components', comp.name)}: '{var}' has causality '{v.causality}'; an SSP connector "
+                             f"must be an input, output or parameter")
+        if v.type not in XML_TYPES:
+            raise InputError(f"{sc.where('components', comp.name)}: '{var}' is of type {v.type}; only Real, Integer, "
+                             f"Boolean and String connectors are exported")
+        unit = _known_unit(v, unit_defs)
+        if unit:
+            used_units[unit] = None
+        _el(_el(connectors, "ssd:Connector", name=var, kind=v.causality), f"ssc:{v.type}", **({"unit": unit} if unit else {}))
+    if comp.values:
+        binding = _el(_el(el, "ssd:ParameterBindings"), "ssd:ParameterBinding")
+        pset = _el(_el(binding, "ssd:ParameterValues"), "ssv:ParameterSet", version="1.0", name=PARAMETER_SET)
+        params = _el(pset, "ssv:Parameters")
+        for var, value in comp.values.items():
+            v = mvars[var]
+            unit = _known_unit(v, unit_defs)
+            _el(_el(params, "ssv:Parameter", name=var), f"ssv:{v.type}", value=_xml_value(v.type, value),
+                **({"unit": unit} if unit else {}))
+    if comp.step is not None:
+        ann = _el(_el(el, "ssd:Annotations"), "ssc:Annotation", type=OSP_ANNOTATION)
+        _el(ann, "osp:StepSizeHint", value=_fmt_real(comp.step))
+
+
+def _known_unit(v, unit_defs: dict) -> str | None:
+    """A Real variable's unit if the FMUs define it (an SSD unit needs its base units)."""
+    unit = unit_of(v) if v.type == "Real" else None
+    return unit if unit and unit in unit_defs else None
+
+
+def _unit(units: ET.Element, name: str, bu) -> None:
+    attrs: dict[str, str] = {}
+    if bu is not None:
+        for b in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"):
+            e = getattr(bu, b, 0) or 0
+            if e:
+                attrs[b] = str(int(e))
+        if getattr(bu, "factor", 1.0) not in (None, 1.0):
+            attrs["factor"] = _fmt_real(bu.factor)
+        if getattr(bu, "offset", 0.0) not in (None, 0.0):
+            attrs["offset"] = _fmt_real(bu.offset)
+    _el(_el(units, "ssc:Unit", name=name), "ssc:BaseUnit", **attrs)
+
+
+def _write_package(out: Path, ssd: bytes, comps: dict[str, _Comp]) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     try:
-        # fixed member dates: the same system gives the same bytes (and reuses one extraction in _extract)
+        # fixed member dates: the same system gives the same bytes (and reuses one extraction when read)
         with zipfile.ZipFile(tmp, "w") as z:
             z.writestr(zipfile.ZipInfo(SSD_NAME, _ZIP_DATE), ssd, compress_type=zipfile.ZIP_DEFLATED)
             for comp in comps.values():
@@ -273,8 +279,5 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
     finally:
         if tmp.exists():
             tmp.unlink()
-    return ExportReport(out, list(comps), fault_blocks, len(links))
-
-
 # --------------------------------------------------------------------------------------------
 # reader

@@ -9,7 +9,6 @@ import pytest
 
 from uavcosim import cmd_check
 
-
 FULL_MAP = (
     [f"{a}_ref=ref.pos[{i}]" for i, a in enumerate("xyz", 1)]
     + [f"v{a}_ref=ref.vel[{i}]" for i, a in enumerate("xyz", 1)]
@@ -114,3 +113,23 @@ def test_check_does_not_import_uavcosim_fmus(c_fmu):
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_info_and_check_read_model_descriptions_with_one_policy(tfmus, tmp_path, capsys):
+    """CopyNm declares units without UnitDefinitions (not FMI conforming, but usable): both
+    commands read it, check says what departs from the standard. An unreadable XML: both refuse."""
+    from uavcosim.cli import main
+
+    nm = tfmus["CopyNm"]
+    assert main(["info", str(nm)]) == 0
+    capsys.readouterr()
+    rc, out, err = check(capsys, nm, "--as", "plant")
+    assert rc == 1 and "cannot read" not in err  # read; it just is not a plant
+    assert 'warning: [standard] not FMI 2.0 conforming: The unit "N.m" of variable "u"' in out
+    bad = tmp_path / "bad.fmu"
+    with zipfile.ZipFile(bad, "w") as zf:
+        zf.writestr("modelDescription.xml", "<not-fmi/>")
+    assert main(["info", str(bad)]) == 2
+    assert "cannot read modelDescription.xml" in capsys.readouterr().err
+    rc, _, err = check(capsys, bad, "--as", "plant")
+    assert rc == 2 and "cannot read modelDescription.xml" in err

@@ -4,10 +4,9 @@ import json
 import numpy as np
 import pytest
 
-from uavcosim.errors import InputError
 from uavcosim.api import load_scenario
 from uavcosim.engine import Execution, init_order, stepping_order, time_at
-
+from uavcosim.errors import InputError
 from uavcosim.system import load_system
 
 CHAIN = """
@@ -298,13 +297,12 @@ def test_failure_keeps_rows_and_marks_failed(write_scenario, tmp_path):
 
     p = write_scenario(FAULT_BASE.replace("[components.b]", "[components.b]\nparameters = { fail_at = 0.05 }"))
     out = tmp_path / "fail"
-    run = run_scenario(p, out, plots=False)
-    res, data = run.execution, run.metrics
+    res = run_scenario(p, out, plots=False).execution
     assert res.status == "failed"
     assert "component 'b'" in res.message and "t = 0.05" in res.message and "deliberate failure" in res.message
     lines = (out / "results.csv").read_text().splitlines()
     assert lines[0].startswith("time,")
-    assert [float(l.split(",")[0]) for l in lines[1:]] == [0.0, 0.01, 0.02, 0.03, 0.04]
+    assert [float(line.split(",")[0]) for line in lines[1:]] == [0.0, 0.01, 0.02, 0.03, 0.04]
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "failed" and "deliberate failure" in m["message"]
     assert (out / "INCOMPLETE").exists()
@@ -341,8 +339,8 @@ def test_complete_run_writes_everything(write_scenario, tmp_path):
     """)
     out = tmp_path / "ok"
     run = run_scenario(p, out, profile=True)
-    res, data = run.execution, run.metrics
-    assert res.status == "complete"
+    res = run.execution
+    assert res.status == "complete" and run.metrics["status"] == "complete"
     cols, arr = read_results(out / "results.csv")
     assert cols == ["time", "a.y", "b.y", "s.y"]
     assert list(arr[:, 0]) == pytest.approx([0.0, 0.02, 0.04, 0.06, 0.08, 0.1])
@@ -486,3 +484,42 @@ def test_fmu_warnings_are_reported_after_the_run(write_scenario):
     r = run(p)
     assert r.status == "complete"
     assert any("component 'b'" in w and "warning message(s) logged" in w and "above 8.5" in w for w in r.warnings), r.warnings
+
+
+@pytest.fixture
+def b_do_step_warns(monkeypatch):
+    """Component 'b' answers every fmi2DoStep with fmi2Warning (status 1) after doing the step."""
+    from uavcosim.fmi import instance
+
+    init = instance.Instance.__init__
+
+    def patched(self, cm, logging_on=True):
+        init(self, cm, logging_on)
+        if self.name == "b":
+            real = self.bare_do_step
+            self.bare_do_step = lambda *args: real(*args) or 1
+
+    monkeypatch.setattr(instance.Instance, "__init__", patched)
+
+
+def test_profiling_counts_fmi_warnings_like_the_normal_loop(write_scenario, b_do_step_warns):
+    p = write_scenario(FAULT_BASE)
+    plain, profiled = run(p), run(p, profile=True)
+    expected = "component 'b': 10 FMI call(s) returned fmi2Warning"
+    assert plain.status == profiled.status == "complete"
+    assert any(w.startswith(expected) for w in plain.warnings), plain.warnings
+    assert any(w.startswith(expected) for w in profiled.warnings), profiled.warnings
+    assert np.array_equal(plain.data, profiled.data)
+    assert profiled.profile["components"]["b"]["calls"] == 10
+
+
+@pytest.mark.parametrize("background", [True, False])
+def test_unwritable_results_csv_fails_the_run(write_scenario, tmp_path, background):
+    out = tmp_path / "out"
+    (out / "results.csv").mkdir(parents=True)  # a directory where the file should go: cannot be opened
+    r = run(write_scenario(FAULT_BASE), out, background_writer=background)
+    assert r.status == "failed", r.message
+    assert "results.csv: the results could not be written" in r.message
+    # the forked writer fails while the run goes on: what was computed is kept; in-process the
+    # file is opened before the first step, so the run stops there
+    assert len(r.data) == (11 if background else 0)

@@ -13,6 +13,7 @@ import pytest
 from fmpy import read_model_description
 
 from uavcosim.errors import InputError
+from uavcosim.fmi.units import compare_units, parse_unit
 from uavcosim.roles import (
     available_roles,
     check_fmu,
@@ -20,7 +21,6 @@ from uavcosim.roles import (
     load_role,
     suggest_names,
 )
-from uavcosim.fmi.units import compare_units, parse_unit
 
 REPO = Path(__file__).resolve().parents[2]
 SO = "binaries/linux64/PositionPD_slx.so"

@@ -1,8 +1,8 @@
 """Scenario parsing and structural validation (no FMI)."""
 import pytest
 
-from uavcosim.errors import InputError
 from uavcosim.api import load_scenario
+from uavcosim.errors import InputError
 from uavcosim.load import load, parse_assignment
 
 BASE = """

@@ -12,8 +12,8 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from uavcosim.errors import InputError
 from uavcosim.api import load_scenario
+from uavcosim.errors import InputError
 from uavcosim.load import load
 from uavcosim.model import FaultEventSpec, FaultSpec, VarRef
 from uavcosim.ssp import PARAMETER_SET, export_ssp, fault_block_parameters
@@ -82,7 +82,10 @@ def test_ssd_has_what_libcosim_and_ecos_need(tmp_path, fmu_dir):
     plant = root.find(".//ssd:Component[@name='plant']", ns)
     kinds = {c.get("name"): c.get("kind") for c in plant.find("ssd:Connectors", ns)}
     assert kinds["tau_p"] == "input" and kinds["x"] == "output"
-    assert 'unit="N.m"' in text and "<ssc:Unit name=\"N.m\"><ssc:BaseUnit kg=\"1\" m=\"2\" s=\"-2\"/>" in text
+    ssc = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
+    assert 'unit="N.m"' in text
+    base = root.find(f".//{ssc}Unit[@name='N.m']/{ssc}BaseUnit")
+    assert base is not None and base.attrib == {"kg": "1", "m": "2", "s": "-2"}
 
 
 def test_round_trip_faults_become_fault_blocks(tmp_path, fmu_dir):

@@ -1,7 +1,8 @@
 """Bad scenarios: every problem at once, each naming the file, the entry and what was expected."""
+import pytest
 
-from uavcosim.cli import main
 from uavcosim.api import check_scenario
+from uavcosim.cli import main
 
 GOOD = """
 connections = ["s.y -> a.u", "a.y -> b.u"]
@@ -172,3 +173,30 @@ pairs = { y = ["a.y", "b.y"] }
     assert errs == []
     assert any("faults[0].start" in w and "outside the run" in w for w in warns), warns
     assert any("metrics.fitness[0]" in w and "not inside the run" in w for w in warns), warns
+
+
+DELAYED = GOOD.replace('[components.a]', '''[[faults]]
+target = "b.u"
+type = "delay"
+delay = 0.015
+[components.a]''')
+
+
+def test_fault_delay_is_checked_against_an_overridden_step_as_against_the_files(write_scenario):
+    """delay = 0.015 s is 3 steps of 5 ms but 1.5 steps of 10 ms: refused with --step 0.01 exactly
+    as with step = 0.01 in the file (it used to pass, and Delay rounded it to 2 steps)."""
+    base = write_scenario(DELAYED.replace("step = 0.01", "step = 0.005"), "five.toml")
+    assert errors(base)[0] == []
+    in_file = write_scenario(DELAYED, "ten.toml")
+    want = "faults[0].delay: delay 0.015 s is not an integer multiple of the macro step 0.01 s"
+    errs_file, errs_override = errors(in_file)[0], errors(base, step=0.01)[0]
+    assert [e.split(": ", 1)[1] for e in errs_file] == [e.split(": ", 1)[1] for e in errs_override] == [want]
+    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 1
+
+
+def test_delay_fault_never_rounds_a_delay_to_whole_samples():
+    from uavcosim import faults
+
+    with pytest.raises(ValueError, match="not a whole number of samples"):
+        faults.make_fault("delay", "d", "b.u", {"delay": 0.015}, sample_dt=0.01)
+    assert faults.make_fault("delay", "d", "b.u", {"delay": 0.03}, sample_dt=0.01).n == 3

@@ -164,12 +164,7 @@ def check_fmu_against_role(
                 continue
             if rv.optional:
                 continue
-            free = [n for n, v in fmu_vars.items() if v.causality == rv.causality and n not in targets]
-            sugg = suggest_names(rv.name, free)
-            hint = (f"; did you mean {' or '.join(f'--map {rv.name}={s}' for s in sugg)}?" if sugg
-                    else f"; map it with --map {rv.name}=<FMU {rv.causality} name>")
-            add("error", "missing", f"{what}: the FMU has no variable {rv.name!r}{hint}",
-                variable=rv.name, suggestion=sugg[0] if len(sugg) == 1 else None)
+            _missing(add, rv, what, fmu_vars, targets)
             continue
         claimed.add(fname)
         where = f"{what} (FMU variable {fname!r})" if fname != rv.name else what
@@ -182,24 +177,45 @@ def check_fmu_against_role(
             sev: Severity = "error" if rv.causality == "input" else "warning"
             add(sev, "mapping", f"FMU variable {fname!r} is used for several role variables: "
                 f"{', '.join(targets[fname])}", variable=rv.name, fmu_variable=fname)
-        declared = unit_of(var)
-        given = units.get(fname, units.get(rv.name))
-        if declared is None and given is None:
-            add("warning", "no-unit",
-                f"{where}: FMU declares no unit; if it is {rv.unit}, declare it in the scenario: "
-                f"units = {{ {_toml_key(fname)} = \"{rv.unit}\" }} (or --unit {fname}={rv.unit})",
-                variable=rv.name, fmu_variable=fname)
-            continue
-        if declared is not None and given is not None and compare_units(declared, given, md):
-            add("error", "unit", f"{where}: the unit given for it, {given!r}, contradicts the FMU's {declared!r}",
-                variable=rv.name, fmu_variable=fname)
-            continue
-        reason = compare_units(declared, rv.unit, md) if declared is not None else compare_units(given, rv.unit)
-        if reason:
-            source = "FMU declares" if declared is not None else "given"
-            add("error", "unit", f"{where}: {source} {reason}", variable=rv.name, fmu_variable=fname)
+        _check_unit(add, where, rv, fname, var, units, md)
 
-    # -- FMU interface variables the role does not know
+    _check_extras(add, role, fmu_vars, claimed)
+    problems.extend(_check_capabilities(md, macro_step))
+    return problems
+
+
+def _missing(add, rv, what: str, fmu_vars: dict, targets: dict) -> None:
+    """A role variable the FMU lacks (unmapped): suggest FMU variables that look like it."""
+    free = [n for n, v in fmu_vars.items() if v.causality == rv.causality and n not in targets]
+    sugg = suggest_names(rv.name, free)
+    hint = (f"; did you mean {' or '.join(f'--map {rv.name}={s}' for s in sugg)}?" if sugg
+            else f"; map it with --map {rv.name}=<FMU {rv.causality} name>")
+    add("error", "missing", f"{what}: the FMU has no variable {rv.name!r}{hint}",
+        variable=rv.name, suggestion=sugg[0] if len(sugg) == 1 else None)
+
+
+def _check_unit(add, where: str, rv, fname: str, var, units: dict, md) -> None:
+    """The FMU's unit (or the one given for it) against the role's, by the one unit policy."""
+    declared = unit_of(var)
+    given = units.get(fname, units.get(rv.name))
+    if declared is None and given is None:
+        add("warning", "no-unit",
+            f"{where}: FMU declares no unit; if it is {rv.unit}, declare it in the scenario: "
+            f"units = {{ {_toml_key(fname)} = \"{rv.unit}\" }} (or --unit {fname}={rv.unit})",
+            variable=rv.name, fmu_variable=fname)
+        return
+    if declared is not None and given is not None and compare_units(declared, given, md):
+        add("error", "unit", f"{where}: the unit given for it, {given!r}, contradicts the FMU's {declared!r}",
+            variable=rv.name, fmu_variable=fname)
+        return
+    reason = compare_units(declared, rv.unit, md) if declared is not None else compare_units(given, rv.unit)
+    if reason:
+        source = "FMU declares" if declared is not None else "given"
+        add("error", "unit", f"{where}: {source} {reason}", variable=rv.name, fmu_variable=fname)
+
+
+def _check_extras(add, role, fmu_vars: dict, claimed: set[str]) -> None:
+    """FMU interface variables the role does not know (warnings)."""
     for name, var in fmu_vars.items():
         if name in claimed or var.causality not in ("input", "output"):
             continue
@@ -209,9 +225,6 @@ def check_fmu_against_role(
         else:
             msg = f"FMU output {name!r} is not part of role {role.name!r} (it can still be recorded)"
         add("warning", "extra", msg, fmu_variable=name)
-
-    problems.extend(_check_capabilities(md, macro_step))
-    return problems
 
 
 def _toml_key(name: str) -> str:

@@ -189,3 +189,40 @@ def test_top_level_key_written_after_a_table_gets_a_hint(tmp_path):
     p.write_text('[simulation]\nstop_time = 1.0\n[components.a]\nfmu = "A"\nconnections = ["a.y -> a.u"]\n')
     _, errs = msgs(p)
     assert any("components.a.connections" in m and "before the first [table] header" in m for m in errs), errs
+
+
+FAULTED = BASE + """
+[[faults]]
+name = "weak"
+target = "s.y -> a.u"
+type = "gain"
+events = [{ t = 0.2, k = 0.5 }, { t = 0.6, active = false }]
+[[faults]]
+target = "a.u"
+type = "bias"
+b = 0.1
+"""
+
+
+def test_overrides_address_simulation_and_faults_by_name(tmp_path):
+    """The campaign grammar: simulation.KEY, faults.NAME.PARAM, faults.NAME.events[I].PARAM, as
+    strings or a mapping; the overridden document is validated like the file."""
+    p = tmp_path / "f.toml"
+    p.write_text(FAULTED)
+    sc = load_scenario(p, overrides={"simulation.stop_time": 2.0, "faults.weak.events[0].k": 0.25,
+                                     "faults.bias@a.u.b": -0.2, "a.gain": 3})
+    assert sc.stop_time == 2.0 and sc.components["a"].parameters["gain"] == 3
+    assert sc.faults[0].events[0].params == {"k": 0.25} and sc.faults[1].params == {"b": -0.2}
+    same = load_scenario(p, overrides=["simulation.stop_time=2.0", "faults.weak.events[0].k=0.25", "faults.bias@a.u.b=-0.2", "a.gain=3"])
+    assert (same.stop_time, same.faults[0].events[0].params, same.faults[1].params) == (2.0, {"k": 0.25}, {"b": -0.2})
+    with pytest.raises(InputError) as err:
+        load_scenario(p, overrides={"simulation.stp": 1, "faults.wek.k": 1, "faults.weak.events[5].k": 1,
+                                    "faults.weak.kk": 1, "faults.weak.events[0].k": "x"})
+    text = str(err.value)
+    assert "override simulation.stp: unknown key 'simulation.stp' (did you mean 'step'?)" in text
+    assert "override faults.wek.k: no fault named 'wek' (did you mean 'weak'?)" in text
+    assert "override faults.weak.events[5].k: fault 'weak' has no events[5] (2 event(s))" in text
+    # values and new keys are checked by the validation, named by the override that wrote them
+    assert "override faults.weak.kk: faults[0].kk: unknown key 'kk' (did you mean 'k'?)" in text
+    assert "override faults.weak.events[0].k: faults[0].events[0].k: expected a number, got 'x'" in text
+    assert len(err.value.problems) == 5

@@ -1,0 +1,52 @@
+"""The package's shape, as docs/architecture.md states it: small functions, one direction of
+imports, fmpy's private API in one module."""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import uavcosim
+
+PKG = Path(uavcosim.__file__).parent
+MAX_LINES = 80
+LONG_ON_PURPOSE = {("engine/algorithm.py", "run_loop")}  # the hot loop; its docstring says why
+
+
+def _modules():
+    for f in sorted(PKG.rglob("*.py")):
+        yield str(f.relative_to(PKG)), ast.parse(f.read_text(encoding="utf-8"))
+
+
+def _imports(tree: ast.AST) -> list[str]:
+    out = []
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Import):
+            out += [a.name for a in n.names]
+        elif isinstance(n, ast.ImportFrom):
+            out.append("." * n.level + (n.module or ""))
+    return out
+
+
+def test_no_function_is_longer_than_80_lines_but_the_hot_loop():
+    long = [(mod, n.name, n.end_lineno - n.lineno + 1) for mod, tree in _modules() for n in ast.walk(tree)
+            if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and n.end_lineno - n.lineno + 1 > MAX_LINES]
+    assert [(m, f) for m, f, _ in long if (m, f) not in LONG_ON_PURPOSE] == [], long
+
+
+def test_the_paper_subpackage_is_imported_only_by_the_report_command():
+    users = sorted(mod for mod, tree in _modules() if not mod.startswith("paper/")
+                   and any("paper" in name.split(".") for name in _imports(tree)))
+    assert users == ["cmd_report.py"]
+
+
+def test_fmpy_private_api_only_in_the_instance_wrapper():
+    users = sorted(mod for mod, tree in _modules()
+                   if any(isinstance(n, ast.Attribute) and n.attr == "_functions" for n in ast.walk(tree))
+                   or any(name.startswith(("fmpy.fmi1", "fmpy.logging")) for name in _imports(tree)))
+    assert users == ["fmi/instance.py"]
+
+
+def test_the_library_does_not_import_the_cli_commands():
+    users = sorted(mod for mod, tree in _modules() if not mod.startswith("cmd_") and mod != "cli.py"
+                   and any(name.lstrip(".").startswith("cmd_") or ".cmd_" in name for name in _imports(tree)))
+    assert users == []

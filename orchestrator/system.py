@@ -18,7 +18,7 @@ from typing import Any
 from .errors import InputError
 from .fmi.model_description import output_feedthrough, read_model_description, unit_of
 from .fmi.units import compare_units
-from .model import ComponentSpec, Scenario, VarRef
+from .model import ComponentSpec, Scenario, VarRef, is_multiple
 from .problems import Problem, errors_of, raise_if_errors, suggest
 
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
@@ -302,6 +302,9 @@ class _Checker:
                 for steps in [f.params.get("steps")] + [e.params.get("steps") for e in f.events]:
                     if steps is not None and int(steps) % cons.ratio:
                         problems.append(Problem("error", f"{sc.where('faults', f.index, 'steps')}: the consumer '{cons.name}' samples every {cons.ratio} macro steps; a delay of {int(steps)} steps is not a multiple of that"))
+                for delay in [f.params.get("delay")] + [e.params.get("delay") for e in f.events]:
+                    if delay and not is_multiple(delay, cons.step):  # Delay never rounds: refuse here
+                        problems.append(Problem("error", f"{sc.where('faults', f.index, 'delay')}: the consumer '{cons.name}' samples every {cons.step:g} s; a delay of {delay:g} s is not a multiple of that"))
 
     def times(self) -> None:
         """Times outside the run: legal, but probably not what was meant (warnings)."""

@@ -200,3 +200,11 @@ def test_delay_fault_never_rounds_a_delay_to_whole_samples():
     with pytest.raises(ValueError, match="not a whole number of samples"):
         faults.make_fault("delay", "d", "b.u", {"delay": 0.015}, sample_dt=0.01)
     assert faults.make_fault("delay", "d", "b.u", {"delay": 0.03}, sample_dt=0.01).n == 3
+
+
+def test_fault_delay_must_be_whole_samples_of_a_multirate_consumer(write_scenario):
+    text = DELAYED.replace("delay = 0.015", "delay = 0.03") + "step = 0.02\n"
+    errs = errors(write_scenario(text))[0]
+    assert any("faults[0].delay: the consumer 'b' samples every 0.02 s; a delay of 0.03 s is not a multiple of that" in e
+               for e in errs), errs
+    assert errors(write_scenario(text.replace("delay = 0.03", "delay = 0.04"), "ok.toml"))[0] == []

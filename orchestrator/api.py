@@ -148,7 +148,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     from .engine import Execution
     from .system import load_system
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides=overrides)
+    sc = _scenario(scenario, overrides)
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
@@ -170,12 +170,21 @@ def export_ssp(scenario: Scenario | Path | str, out: Path | str, *, fmu_dir=None
     from .ssp import FAULT_BLOCK
     from .ssp import export_ssp as _export
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario, overrides=overrides, step=step, stop_time=stop_time)
+    sc = _scenario(scenario, overrides, step=step, stop_time=stop_time)
     if builder is not None:
         ensure_components(sc, fmu_dir, builder)
         if sc.faults and not (resolve_fmu_dir(fmu_dir) / f"{FAULT_BLOCK}.fmu").is_file():
             builder([FAULT_BLOCK], resolve_fmu_dir(fmu_dir))
     return _export(sc, out, fmu_dir)
+
+
+def _scenario(scenario: Scenario | Path | str, overrides: Overrides, **simulation) -> Scenario:
+    """A path is loaded with the overrides; a Scenario is already validated, so overrides are refused."""
+    if not isinstance(scenario, Scenario):
+        return load_scenario(scenario, overrides=overrides, **simulation)
+    if overrides or any(v is not None for v in simulation.values()):
+        raise TypeError("overrides apply while loading: pass them to load_scenario(), or pass a path")
+    return scenario
 
 
 def check_role(fmu: Path | str, role: str, *, mapping: Mapping[str, str] | None = None,

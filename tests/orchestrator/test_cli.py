@@ -129,3 +129,12 @@ def test_progress_lines_on_a_pipe():
     q = Progress("x", stream=quiet, enabled=False)
     q(50, 100)
     assert quiet.getvalue() == ""
+
+
+def test_api_refuses_overrides_for_an_already_validated_scenario(tmp_path, tfmus):
+    from uavcosim.api import load_scenario, run_scenario
+
+    p = tmp_path / "s.toml"
+    p.write_text(SCEN.replace("{Source}", str(tfmus["Source"])).replace("{Copy}", str(tfmus["Copy"])))
+    with pytest.raises(TypeError, match="pass them to load_scenario"):
+        run_scenario(load_scenario(p), tmp_path / "o", overrides=["a.gain=2"])

@@ -9,7 +9,6 @@ import pytest
 
 from uavcosim import cmd_check
 
-
 FULL_MAP = (
     [f"{a}_ref=ref.pos[{i}]" for i, a in enumerate("xyz", 1)]
     + [f"v{a}_ref=ref.vel[{i}]" for i, a in enumerate("xyz", 1)]
@@ -87,7 +86,7 @@ def test_bad_arguments_exit_2(c_fmu, capsys, argv, msg):
 
 def test_missing_or_unreadable_fmu_exits_2(tmp_path, capsys):
     rc, _, err = check(capsys, tmp_path / "nope.fmu", "--as", "plant")
-    assert rc == 2 and "no such file" in err
+    assert rc == 2 and "FMU file does not exist" in err
     bad = tmp_path / "bad.fmu"
     with zipfile.ZipFile(bad, "w") as zf:
         zf.writestr("modelDescription.xml", "<not-fmi/>")
@@ -95,21 +94,12 @@ def test_missing_or_unreadable_fmu_exits_2(tmp_path, capsys):
     assert rc == 2 and "cannot read modelDescription.xml" in err
 
 
-def test_registered_in_the_cli():
-    from uavcosim import cli
-
-    assert cli.SUBCOMMANDS["check"][0] == "uavcosim.cmd_check"
-
-
 def test_through_the_uavcosim_dispatcher(c_fmu, capsys):
     from uavcosim import cli
 
-    try:
-        parser = cli.make_parser()
-    except ModuleNotFoundError as exc:  # another subcommand's module is not written yet
-        pytest.skip(f"uavcosim CLI not complete: {exc}")
+    parser = cli.make_parser()
     args = parser.parse_args(["check", str(c_fmu), "--as", "position_controller", "--map", *FULL_MAP])
-    assert args._module.run(args) == 0
+    assert args._module is cmd_check and args._module.run(args) == 0
 
 
 def test_check_does_not_import_uavcosim_fmus(c_fmu):
@@ -123,3 +113,23 @@ def test_check_does_not_import_uavcosim_fmus(c_fmu):
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_info_and_check_read_model_descriptions_with_one_policy(tfmus, tmp_path, capsys):
+    """CopyNm declares units without UnitDefinitions (not FMI conforming, but usable): both
+    commands read it, check says what departs from the standard. An unreadable XML: both refuse."""
+    from uavcosim.cli import main
+
+    nm = tfmus["CopyNm"]
+    assert main(["info", str(nm)]) == 0
+    capsys.readouterr()
+    rc, out, err = check(capsys, nm, "--as", "plant")
+    assert rc == 1 and "cannot read" not in err  # read; it just is not a plant
+    assert 'warning: [standard] not FMI 2.0 conforming: The unit "N.m" of variable "u"' in out
+    bad = tmp_path / "bad.fmu"
+    with zipfile.ZipFile(bad, "w") as zf:
+        zf.writestr("modelDescription.xml", "<not-fmi/>")
+    assert main(["info", str(bad)]) == 2
+    assert "cannot read modelDescription.xml" in capsys.readouterr().err
+    rc, _, err = check(capsys, bad, "--as", "plant")
+    assert rc == 2 and "cannot read modelDescription.xml" in err

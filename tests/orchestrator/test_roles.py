@@ -13,13 +13,12 @@ import pytest
 from fmpy import read_model_description
 
 from uavcosim.errors import InputError
+from uavcosim.fmi.units import compare_units, parse_unit
 from uavcosim.roles import (
     available_roles,
     check_fmu,
     check_fmu_against_role,
-    compare_units,
     load_role,
-    parse_unit,
     suggest_names,
 )
 

@@ -1,8 +1,9 @@
 """Scenario parsing and structural validation (no FMI)."""
 import pytest
 
+from uavcosim.api import load_scenario
 from uavcosim.errors import InputError
-from uavcosim.scenario import apply_overrides, load_scenario, parse_scenario, parse_set
+from uavcosim.load import load, parse_assignment
 
 BASE = """
 connections = ["s.y -> a.u"]
@@ -19,7 +20,7 @@ parameters = { gain = 2.0 }
 
 
 def msgs(path):
-    sc, problems = parse_scenario(path)
+    sc, problems = load(path)
     return sc, [p.message for p in problems if p.severity == "error"]
 
 
@@ -149,15 +150,15 @@ def test_invalid_toml(tmp_path):
 def test_overrides(tmp_path):
     p = tmp_path / "base.toml"
     p.write_text(BASE)
-    sc = apply_overrides(load_scenario(p), step=0.02, stop_time=2.0, coupling="jacobi", sets=["a.gain=3", "s.y0=-1.5"])
+    sc = load_scenario(p, step=0.02, stop_time=2.0, coupling="jacobi", overrides=["a.gain=3", "s.y0=-1.5"])
     assert (sc.step, sc.stop_time, sc.coupling) == (0.02, 2.0, "jacobi")
     assert sc.components["a"].parameters["gain"] == 3 and sc.components["s"].parameters["y0"] == -1.5
     with pytest.raises(InputError, match="unknown component 'b'"):
-        apply_overrides(load_scenario(p), sets=["b.gain=1"])
+        load_scenario(p, overrides=["b.gain=1"])
     with pytest.raises(InputError, match="multiple"):
-        apply_overrides(load_scenario(p), step=0.3)
-    assert parse_set("a.name=hello")[1] == "hello"
-    assert parse_set("a.flag=true")[1] is True
+        load_scenario(p, step=0.3)
+    assert parse_assignment("a.name=hello")[1] == "hello"
+    assert parse_assignment("a.flag=true")[1] is True
 
 
 def test_metrics_and_plots_parse(tmp_path):
@@ -188,3 +189,40 @@ def test_top_level_key_written_after_a_table_gets_a_hint(tmp_path):
     p.write_text('[simulation]\nstop_time = 1.0\n[components.a]\nfmu = "A"\nconnections = ["a.y -> a.u"]\n')
     _, errs = msgs(p)
     assert any("components.a.connections" in m and "before the first [table] header" in m for m in errs), errs
+
+
+FAULTED = BASE + """
+[[faults]]
+name = "weak"
+target = "s.y -> a.u"
+type = "gain"
+events = [{ t = 0.2, k = 0.5 }, { t = 0.6, active = false }]
+[[faults]]
+target = "a.u"
+type = "bias"
+b = 0.1
+"""
+
+
+def test_overrides_address_simulation_and_faults_by_name(tmp_path):
+    """The campaign grammar: simulation.KEY, faults.NAME.PARAM, faults.NAME.events[I].PARAM, as
+    strings or a mapping; the overridden document is validated like the file."""
+    p = tmp_path / "f.toml"
+    p.write_text(FAULTED)
+    sc = load_scenario(p, overrides={"simulation.stop_time": 2.0, "faults.weak.events[0].k": 0.25,
+                                     "faults.bias@a.u.b": -0.2, "a.gain": 3})
+    assert sc.stop_time == 2.0 and sc.components["a"].parameters["gain"] == 3
+    assert sc.faults[0].events[0].params == {"k": 0.25} and sc.faults[1].params == {"b": -0.2}
+    same = load_scenario(p, overrides=["simulation.stop_time=2.0", "faults.weak.events[0].k=0.25", "faults.bias@a.u.b=-0.2", "a.gain=3"])
+    assert (same.stop_time, same.faults[0].events[0].params, same.faults[1].params) == (2.0, {"k": 0.25}, {"b": -0.2})
+    with pytest.raises(InputError) as err:
+        load_scenario(p, overrides={"simulation.stp": 1, "faults.wek.k": 1, "faults.weak.events[5].k": 1,
+                                    "faults.weak.kk": 1, "faults.weak.events[0].k": "x"})
+    text = str(err.value)
+    assert "override simulation.stp: unknown key 'simulation.stp' (did you mean 'step'?)" in text
+    assert "override faults.wek.k: no fault named 'wek' (did you mean 'weak'?)" in text
+    assert "override faults.weak.events[5].k: fault 'weak' has no events[5] (2 event(s))" in text
+    # values and new keys are checked by the validation, named by the override that wrote them
+    assert "override faults.weak.kk: faults[0].kk: unknown key 'kk' (did you mean 'k'?)" in text
+    assert "override faults.weak.events[0].k: faults[0].events[0].k: expected a number, got 'x'" in text
+    assert len(err.value.problems) == 5

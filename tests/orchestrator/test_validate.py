@@ -1,7 +1,8 @@
 """Bad scenarios: every problem at once, each naming the file, the entry and what was expected."""
+import pytest
 
+from uavcosim.api import check_scenario
 from uavcosim.cli import main
-from uavcosim.cmd_validate import validate
 
 GOOD = """
 connections = ["s.y -> a.u", "a.y -> b.u"]
@@ -19,7 +20,7 @@ fmu = "{Copy}"
 
 
 def errors(path, **kw):
-    problems, system = validate(path, build=False, **kw)
+    problems = check_scenario(path, **kw).problems
     return [p.message for p in problems if p.severity == "error"], [p.message for p in problems if p.severity == "warning"]
 
 
@@ -138,7 +139,7 @@ def test_validate_cli_ok_shows_order(write_scenario, capsys):
 
 
 def test_set_typo_is_reported_against_the_command_line(write_scenario):
-    errs, _ = errors(write_scenario(GOOD), sets=["a.gian=3"])
+    errs, _ = errors(write_scenario(GOOD), overrides=["a.gian=3"])
     assert any(e.startswith("--set a.gian=3: components.a.parameters.gian") and "did you mean 'gain'" in e for e in errs), errs
 
 
@@ -172,3 +173,38 @@ pairs = { y = ["a.y", "b.y"] }
     assert errs == []
     assert any("faults[0].start" in w and "outside the run" in w for w in warns), warns
     assert any("metrics.fitness[0]" in w and "not inside the run" in w for w in warns), warns
+
+
+DELAYED = GOOD.replace('[components.a]', '''[[faults]]
+target = "b.u"
+type = "delay"
+delay = 0.015
+[components.a]''')
+
+
+def test_fault_delay_is_checked_against_an_overridden_step_as_against_the_files(write_scenario):
+    """delay = 0.015 s is 3 steps of 5 ms but 1.5 steps of 10 ms: refused with --step 0.01 exactly
+    as with step = 0.01 in the file (it used to pass, and Delay rounded it to 2 steps)."""
+    base = write_scenario(DELAYED.replace("step = 0.01", "step = 0.005"), "five.toml")
+    assert errors(base)[0] == []
+    in_file = write_scenario(DELAYED, "ten.toml")
+    want = "faults[0].delay: delay 0.015 s is not an integer multiple of the macro step 0.01 s"
+    errs_file, errs_override = errors(in_file)[0], errors(base, step=0.01)[0]
+    assert [e.split(": ", 1)[1] for e in errs_file] == [e.split(": ", 1)[1] for e in errs_override] == [want]
+    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 1
+
+
+def test_delay_fault_never_rounds_a_delay_to_whole_samples():
+    from uavcosim import faults
+
+    with pytest.raises(ValueError, match="not a whole number of samples"):
+        faults.make_fault("delay", "d", "b.u", {"delay": 0.015}, sample_dt=0.01)
+    assert faults.make_fault("delay", "d", "b.u", {"delay": 0.03}, sample_dt=0.01).n == 3
+
+
+def test_fault_delay_must_be_whole_samples_of_a_multirate_consumer(write_scenario):
+    text = DELAYED.replace("delay = 0.015", "delay = 0.03") + "step = 0.02\n"
+    errs = errors(write_scenario(text))[0]
+    assert any("faults[0].delay: the consumer 'b' samples every 0.02 s; a delay of 0.03 s is not a multiple of that" in e
+               for e in errs), errs
+    assert errors(write_scenario(text.replace("delay = 0.03", "delay = 0.04"), "ok.toml"))[0] == []

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
-from .results import read_results
+from ..errors import InputError
+from ..results import read_results
 
 PARAMS = ("I_R", "k_r", "delta")
 AXES = ("p", "q", "r")
@@ -40,7 +40,7 @@ class Experiment:
 
 
 @dataclass
-class RunResult:
+class ExperimentRun:
     experiment: Experiment
     out_dir: Path
     returncode: int
@@ -83,20 +83,20 @@ def experiments(manifest: dict, folder: Path, settings: list[str] | None = None)
 
 # --------------------------------------------------------------------------- running
 def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manifest: dict,
-            jobs: int = 2, log=print) -> list[RunResult]:
+            jobs: int = 2, log=print) -> list[ExperimentRun]:
     """Run each experiment in its own `uavcosim run` process, `jobs` at a time; show progress."""
     runs_dir.mkdir(parents=True, exist_ok=True)
     # The fine-step runs take far longer: start them first so two cores stay busy to the end.
     order = sorted(exps, key=lambda e: e.setting != "continuous")
 
-    def one(exp: Experiment) -> RunResult:
+    def one(exp: Experiment) -> ExperimentRun:
         out = runs_dir / exp.name
         cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
         if step is not None and manifest["settings"][exp.setting].get("step_option"):
             cmd += ["--step", repr(step)]
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, env=os.environ.copy())
-        res = RunResult(exp, out, proc.returncode, time.perf_counter() - t0, proc.stderr.strip())
+        res = ExperimentRun(exp, out, proc.returncode, time.perf_counter() - t0, proc.stderr.strip())
         metrics = out / "metrics.json"
         if metrics.is_file():
             res.metrics = json.loads(metrics.read_text())
@@ -115,7 +115,7 @@ def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manif
     return sorted(results, key=lambda r: key[r.experiment])
 
 
-def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[RunResult]:
+def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[ExperimentRun]:
     """RunResults from a previous report's runs/ folder (to re-render without re-running)."""
     results = []
     for e in exps:
@@ -124,24 +124,24 @@ def reuse_runs(exps: list[Experiment], runs_dir: Path) -> list[RunResult]:
         if not metrics.is_file():
             raise InputError(f"{metrics}: no previous run of {e.name} to reuse; run the report without --reuse")
         m = json.loads(metrics.read_text())
-        results.append(RunResult(e, out, 0, float(m.get("wall_time_s") or 0.0), m.get("message", ""), m))
+        results.append(ExperimentRun(e, out, 0, float(m.get("wall_time_s") or 0.0), m.get("message", ""), m))
     return results
 
 
 # --------------------------------------------------------------------------- numbers
-def fitness_of(r: RunResult, manifest: dict) -> dict | None:
+def fitness_of(r: ExperimentRun, manifest: dict) -> dict | None:
     if not r.metrics:
         return None
     return (r.metrics.get("metrics") or {}).get(manifest.get("fitness_metric", "rate_fitness"))
 
 
-def final_estimates(r: RunResult, manifest: dict) -> dict:
+def final_estimates(r: ExperimentRun, manifest: dict) -> dict:
     final = ((r.metrics or {}).get("metrics") or {}).get("final") or {}
     comp = manifest.get("estimate_prefix", "attitude")
     return {f"{p}_{kind}": final.get(f"{comp}.{p}_{kind}") for p in PARAMS for kind in ("hat", "eff")}
 
 
-def settled_max_error(r: RunResult, manifest: dict) -> float | None:
+def settled_max_error(r: ExperimentRun, manifest: dict) -> float | None:
     group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("settled_metric", "position_settled"))
     if not group:
         return None
@@ -149,7 +149,7 @@ def settled_max_error(r: RunResult, manifest: dict) -> float | None:
     return max(values) if values else None
 
 
-def rate_error_rms(r: RunResult | None, manifest: dict) -> tuple[float, float] | None:
+def rate_error_rms(r: ExperimentRun | None, manifest: dict) -> tuple[float, float] | None:
     """(whole run, first window) rms of the rate-error vector, from the 'rate_error' tracking group."""
     group = ((r.metrics or {}).get("metrics") or {}).get(manifest.get("rate_error_metric", "rate_error")) if r else None
     if not group or any(not isinstance(group.get(a), dict) for a in AXES):
@@ -329,7 +329,7 @@ def window_rms(s: Series | None, column: str, window) -> float | None:
 
 
 def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[str, str, str]]:
-    """(claim, verdict, evidence) from the numbers of one setting. by[(scheme, case)] -> RunResult."""
+    """(claim, verdict, evidence) from the numbers of one setting. by[(scheme, case)] -> ExperimentRun."""
     out = []
     tv = manifest["true_values"]
 
@@ -374,7 +374,23 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
         out.append(("CAS's estimates do not converge to the true values (Fig 9)", verdict,
                     "final estimate error: " + ", ".join(f"{p} {100 * e:.1f} %" for p, e in errs.items())
                     + ("; converged nonetheless: " + ", ".join(converged) if converged else "")))
-    # 4, 5. robustness under faults
+    out += _fault_claims(manifest, by, fit, complete)
+    # 6. conditioning of the q and r fitness
+    s = series.get(("nas", "nominal"))
+    if s is not None:
+        window = tuple((fitness_of(by[("nas", "nominal")], manifest) or {}).get("window", (15.0, 25.0)))
+        rms = {a: window_rms(s, f"plant.{a}", window) for a in AXES}
+        out.append(("(our check) q and r are excited enough in the window for Eq 43 to be meaningful", "not supported" if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "supported",
+                    "rms rate in the window: " + ", ".join(f"{a} {fmt_g(v)} rad/s" for a, v in rms.items())
+                    + ("; r (and partly q) is tiny here, so a small absolute error gives a very low or negative Eq 43 fitness "
+                       "(the paper's ~99 % on r implies a yaw-exciting trajectory it does not state)"
+                       if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "; all three rates move, so every column of Eq 43 is meaningful")))
+    return out
+
+
+def _fault_claims(manifest: dict, by: dict, fit, complete) -> list[tuple[str, str, str]]:
+    """Claims 4 and 5: robustness under each fault case, and what NAS's estimates absorb."""
+    out = []
     for case in ("fault10", "multifault"):
         if case not in manifest["cases"]:
             continue
@@ -404,43 +420,18 @@ def claims(manifest: dict, by: dict, series: dict, setting: str) -> list[tuple[s
             est = final_estimates(r, manifest)
             out.append((f"NAS's estimates absorb the lost effectiveness in '{case}' (k_r/lambda, delta/lambda)", "observed",
                         f"lambda = {comp['lambda']:g}: k_r_eff {fmt_g(est['k_r_eff'])} vs {comp['k_r']:g}, delta_eff {fmt_g(est['delta_eff'])} vs {comp['delta']:g}"))
-    # 6. conditioning of the q and r fitness
-    s = series.get(("nas", "nominal"))
-    if s is not None:
-        window = tuple((fitness_of(by[("nas", "nominal")], manifest) or {}).get("window", (15.0, 25.0)))
-        rms = {a: window_rms(s, f"plant.{a}", window) for a in AXES}
-        out.append(("(our check) q and r are excited enough in the window for Eq 43 to be meaningful", "not supported" if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "supported",
-                    "rms rate in the window: " + ", ".join(f"{a} {fmt_g(v)} rad/s" for a, v in rms.items())
-                    + ("; r (and partly q) is tiny here, so a small absolute error gives a very low or negative Eq 43 fitness "
-                       "(the paper's ~99 % on r implies a yaw-exciting trajectory it does not state)"
-                       if (rms["r"] or 0) < 0.1 * (rms["p"] or 1) else "; all three rates move, so every column of Eq 43 is meaningful")))
     return out
 
 
-def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, command: str, step: float | None) -> Path:
+def write_report(manifest: dict, results: list[ExperimentRun], out_dir: Path, *, command: str, step: float | None) -> Path:
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    tv = manifest["true_values"]
     lines = [f"# {manifest.get('title', 'Reproduction report')}", ""]
     lines += [f"Generated by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
               f"{_git_note()}. Every number in the tables is read from the runs' `metrics.json` "
               f"(in `runs/`); the figures are drawn from their `results.csv`. Model, corrections and gain "
               f"sets: [docs/model.md](../model.md).", ""]
-    lines += ["## Runs", "", "Wall time and realtime factor are the run's own (metrics.json: loading, stepping, writing; "
-              "two runs shared the machine's two cores).", "",
-              "| experiment | setting | status | wall time [s] | realtime factor | max settled position error [m] |", "| --- | --- | --- | --- | --- | --- |"]
-    for r in results:
-        m = r.metrics or {}
-        wall = m.get("wall_time_s", r.wall_s)
-        lines.append(f"| `{r.experiment.name}` | {r.experiment.setting} | {r.status} | {fmt(wall, 1)} | {fmt(m.get('realtime_factor'), 1)} | {fmt_g(settled_max_error(r, manifest))} |")
-    failed = [r for r in results if r.status != "complete"]
-    if failed:
-        lines += ["", "Runs that did not complete (the tables use what they computed up to the failure, when any):", ""]
-        for r in failed:
-            msg = (r.metrics or {}).get("message") or (r.stderr.splitlines()[-1] if r.stderr else "")
-            lines.append(f"- `{r.experiment.name}`: {r.status}: {msg[:400]}")
-    lines.append("")
-
+    lines += _runs_section(manifest, results)
     for setting, sdef in manifest["settings"].items():
         rs = [r for r in results if r.experiment.setting == setting]
         if not rs:
@@ -452,85 +443,10 @@ def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, com
             series[key] = Series(path) if path.is_file() and path.stat().st_size > 0 else None
         title = sdef["title"] + (f" (macro step overridden: {step:g} s)" if step and sdef.get("step_option") else "")
         lines += [f"## Setting: {title}", ""]
-        # Tables 3-5
-        for case, cdef in manifest["cases"].items():
-            paper = manifest["paper"].get(f"table{cdef['table']}")
-            lines += [f"### Table {cdef['table']}: rate fitness (%), {cdef['title']}", "",
-                      "| variable | CAS (ours) | CAS (paper) | Δ | NAS (ours) | NAS (paper) | Δ |", "| --- | --- | --- | --- | --- | --- | --- |"]
-            for axis in (*AXES, "mean"):
-                row = [axis if axis != "mean" else "average"]
-                for scheme in manifest["schemes"]:
-                    f = fitness_of(by[(scheme, case)], manifest) if (scheme, case) in by else None
-                    ours = None if f is None else f.get(axis)
-                    theirs = paper[scheme][axis] if paper else None
-                    diff = None if ours is None or theirs is None else ours - theirs
-                    status = by[(scheme, case)].status if (scheme, case) in by else "missing"
-                    mark = "" if status == "complete" else f" ({status})"
-                    row += [fmt(ours) + mark, fmt(theirs), fmt(diff)]
-                lines.append("| " + " | ".join(row) + " |")
-            lines.append("")
-        # Final estimates
-        lines += ["### Final estimates", "", f"True values: I_R = {tv['I_R']:g} kg m², k_r = {tv['k_r']:g} N m s, delta = {tv['delta']:g} rad/s². "
-                  "Under a fault the values that compensate the lost effectiveness lambda are p/lambda (last column).", "",
-                  "| experiment | I_R hat | I_R eff | k_r hat | k_r eff | delta hat | delta eff | error of eff vs true (vs /lambda) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-        for r in rs:
-            est = final_estimates(r, manifest)
-            comp = compensating_values(manifest, r.experiment.case)
-            errs = []
-            for p in PARAMS:
-                e = est.get(f"{p}_eff")
-                if e is None:
-                    errs.append(f"{p} —")
-                    continue
-                text = f"{p} {100 * (e - tv[p]) / tv[p]:+.1f} %"
-                if comp["lambda"] != 1.0:
-                    text += f" ({100 * (e - comp[p]) / comp[p]:+.1f} %)"
-                errs.append(text)
-            name = f"`{r.experiment.name}`" + ("" if r.status == "complete" else f" ({r.status}: values at the failure)")
-            lines.append(f"| {name} | " + " | ".join(fmt_g(est[f"{p}_{k}"]) for p in PARAMS for k in ("hat", "eff")) + " | " + "; ".join(errs) + " |")
-        lines.append("")
-        # Figures
-        tag = setting
-        nominal = {scheme: series.get((scheme, "nominal")) for scheme in manifest["schemes"]}
-        figs = []
-        f = fig_dir / f"{tag}_fig5_positions.png"
-        figure_tracking(nominal, [(a, f"trajectory.{a}_ref", f"plant.{a}") for a in "xyz"], f"Positions, nominal (Fig 5) — {tag}", f, "m")
-        figs.append(("Fig 5: positions vs reference, nominal", f))
-        f = fig_dir / f"{tag}_fig6_angles.png"
-        figure_tracking(nominal, [(a, f"position.{a}_ref", f"plant.{a}") for a in ("phi", "theta", "psi")], f"Euler angles, nominal (Fig 6) — {tag}", f, "rad")
-        figs.append(("Fig 6: Euler angles vs desired, nominal", f))
-        f = fig_dir / f"{tag}_fig7_rates.png"
-        figure_tracking(nominal, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, nominal (Fig 7) — {tag}", f, "rad/s")
-        figs.append(("Fig 7: body rates vs desired, nominal", f))
-        f = fig_dir / f"{tag}_fig8_errors.png"
-        figure_errors(nominal, f"Tracking errors, nominal (Fig 8) — {tag}", f)
-        figs.append(("Fig 8: tracking errors, nominal", f))
-        f = fig_dir / f"{tag}_fig9_estimates.png"
-        figure_estimates(nominal, tv, f"Parameter estimates, nominal (Fig 9) — {tag}", f)
-        figs.append(("Fig 9: effective estimates converging to the true values (dashed), nominal", f))
-        f = fig_dir / f"{tag}_fig10_faults.png"
-        figure_fault_profiles({case: series.get(("nas", case)) for case in manifest["cases"]}, manifest, f)
-        figs.append(("Fig 10: fault profiles (scheduled, and measured from the NAS runs)", f))
-        for case, label in (("fault10", "a"), ("multifault", "b")):
-            if case not in manifest["cases"]:
-                continue
-            faulted = {scheme: series.get((scheme, case)) for scheme in manifest["schemes"]}
-            f = fig_dir / f"{tag}_fig11{label}_rates_{case}.png"
-            figure_tracking(faulted, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, {manifest['cases'][case]['title']} (Fig 11{label}) — {tag}", f, "rad/s")
-            figs.append((f"Fig 11{label}: body rates under '{manifest['cases'][case]['title']}'", f))
-            f = fig_dir / f"{tag}_estimates_{case}.png"
-            figure_estimates(faulted, tv, f"Parameter estimates, {manifest['cases'][case]['title']} — {tag}", f,
-                             targets=compensating_values(manifest, case))
-            figs.append((f"Estimates under '{manifest['cases'][case]['title']}' (green: the values that compensate lambda)", f))
-        lines += ["### Figures", ""]
-        for caption, path in figs:
-            lines += [f"**{caption}**", "", f"![{caption}](figures/{path.name})", ""]
-        # Discussion
-        lines += ["### What the runs support", "", "| claim of the paper | verdict | evidence (from the numbers above) |", "| --- | --- | --- |"]
-        for claim, verdict, evidence in claims(manifest, by, series, setting):
-            lines.append(f"| {claim} | **{verdict}** | {evidence} |")
-        lines.append("")
-
+        lines += _fitness_tables(manifest, by)
+        lines += _estimates_table(manifest, rs)
+        lines += _figures(manifest, series, setting, fig_dir)
+        lines += _claims_table(manifest, by, series, setting)
     lines += ["## Why our numbers differ from the paper's", "",
               "- The paper's alpha = 1000 is unstable under the Mambo's 5 ms zero-order hold; its simulations must have been "
               "continuous-time. The 5 ms setting therefore uses different, stable gains (docs/model.md, 'Gain sets'), and its "
@@ -546,6 +462,127 @@ def write_report(manifest: dict, results: list[RunResult], out_dir: Path, *, com
     path = out_dir / "report.md"
     path.write_text("\n".join(lines))
     return path
+
+
+
+
+def _runs_section(manifest: dict, results: list[ExperimentRun]) -> list[str]:
+    lines: list[str] = []
+    lines += ["## Runs", "", "Wall time and realtime factor are the run's own (metrics.json: loading, stepping, writing; "
+              "two runs shared the machine's two cores).", "",
+              "| experiment | setting | status | wall time [s] | realtime factor | max settled position error [m] |", "| --- | --- | --- | --- | --- | --- |"]
+    for r in results:
+        m = r.metrics or {}
+        wall = m.get("wall_time_s", r.wall_s)
+        lines.append(f"| `{r.experiment.name}` | {r.experiment.setting} | {r.status} | {fmt(wall, 1)} | {fmt(m.get('realtime_factor'), 1)} | {fmt_g(settled_max_error(r, manifest))} |")
+    failed = [r for r in results if r.status != "complete"]
+    if failed:
+        lines += ["", "Runs that did not complete (the tables use what they computed up to the failure, when any):", ""]
+        for r in failed:
+            msg = (r.metrics or {}).get("message") or (r.stderr.splitlines()[-1] if r.stderr else "")
+            lines.append(f"- `{r.experiment.name}`: {r.status}: {msg[:400]}")
+    lines.append("")
+
+    return lines
+
+
+def _fitness_tables(manifest: dict, by: dict) -> list[str]:
+    """Tables 3-5: rate fitness per case, ours beside the paper's."""
+    lines: list[str] = []
+    for case, cdef in manifest["cases"].items():
+        paper = manifest["paper"].get(f"table{cdef['table']}")
+        lines += [f"### Table {cdef['table']}: rate fitness (%), {cdef['title']}", "",
+                  "| variable | CAS (ours) | CAS (paper) | Δ | NAS (ours) | NAS (paper) | Δ |", "| --- | --- | --- | --- | --- | --- | --- |"]
+        for axis in (*AXES, "mean"):
+            row = [axis if axis != "mean" else "average"]
+            for scheme in manifest["schemes"]:
+                f = fitness_of(by[(scheme, case)], manifest) if (scheme, case) in by else None
+                ours = None if f is None else f.get(axis)
+                theirs = paper[scheme][axis] if paper else None
+                diff = None if ours is None or theirs is None else ours - theirs
+                status = by[(scheme, case)].status if (scheme, case) in by else "missing"
+                mark = "" if status == "complete" else f" ({status})"
+                row += [fmt(ours) + mark, fmt(theirs), fmt(diff)]
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    return lines
+
+
+def _estimates_table(manifest: dict, rs: list[ExperimentRun]) -> list[str]:
+    tv = manifest["true_values"]
+    lines: list[str] = []
+    lines += ["### Final estimates", "", f"True values: I_R = {tv['I_R']:g} kg m², k_r = {tv['k_r']:g} N m s, delta = {tv['delta']:g} rad/s². "
+              "Under a fault the values that compensate the lost effectiveness lambda are p/lambda (last column).", "",
+              "| experiment | I_R hat | I_R eff | k_r hat | k_r eff | delta hat | delta eff | error of eff vs true (vs /lambda) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rs:
+        est = final_estimates(r, manifest)
+        comp = compensating_values(manifest, r.experiment.case)
+        errs = []
+        for p in PARAMS:
+            e = est.get(f"{p}_eff")
+            if e is None:
+                errs.append(f"{p} —")
+                continue
+            text = f"{p} {100 * (e - tv[p]) / tv[p]:+.1f} %"
+            if comp["lambda"] != 1.0:
+                text += f" ({100 * (e - comp[p]) / comp[p]:+.1f} %)"
+            errs.append(text)
+        name = f"`{r.experiment.name}`" + ("" if r.status == "complete" else f" ({r.status}: values at the failure)")
+        lines.append(f"| {name} | " + " | ".join(fmt_g(est[f"{p}_{k}"]) for p in PARAMS for k in ("hat", "eff")) + " | " + "; ".join(errs) + " |")
+    lines.append("")
+    return lines
+
+
+def _figures(manifest: dict, series: dict, setting: str, fig_dir: Path) -> list[str]:
+    """Figs 5-11 of the paper, drawn from the runs' results.csv."""
+    tv = manifest["true_values"]
+    lines: list[str] = []
+    tag = setting
+    nominal = {scheme: series.get((scheme, "nominal")) for scheme in manifest["schemes"]}
+    figs = []
+    f = fig_dir / f"{tag}_fig5_positions.png"
+    figure_tracking(nominal, [(a, f"trajectory.{a}_ref", f"plant.{a}") for a in "xyz"], f"Positions, nominal (Fig 5) — {tag}", f, "m")
+    figs.append(("Fig 5: positions vs reference, nominal", f))
+    f = fig_dir / f"{tag}_fig6_angles.png"
+    figure_tracking(nominal, [(a, f"position.{a}_ref", f"plant.{a}") for a in ("phi", "theta", "psi")], f"Euler angles, nominal (Fig 6) — {tag}", f, "rad")
+    figs.append(("Fig 6: Euler angles vs desired, nominal", f))
+    f = fig_dir / f"{tag}_fig7_rates.png"
+    figure_tracking(nominal, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, nominal (Fig 7) — {tag}", f, "rad/s")
+    figs.append(("Fig 7: body rates vs desired, nominal", f))
+    f = fig_dir / f"{tag}_fig8_errors.png"
+    figure_errors(nominal, f"Tracking errors, nominal (Fig 8) — {tag}", f)
+    figs.append(("Fig 8: tracking errors, nominal", f))
+    f = fig_dir / f"{tag}_fig9_estimates.png"
+    figure_estimates(nominal, tv, f"Parameter estimates, nominal (Fig 9) — {tag}", f)
+    figs.append(("Fig 9: effective estimates converging to the true values (dashed), nominal", f))
+    f = fig_dir / f"{tag}_fig10_faults.png"
+    figure_fault_profiles({case: series.get(("nas", case)) for case in manifest["cases"]}, manifest, f)
+    figs.append(("Fig 10: fault profiles (scheduled, and measured from the NAS runs)", f))
+    for case, label in (("fault10", "a"), ("multifault", "b")):
+        if case not in manifest["cases"]:
+            continue
+        faulted = {scheme: series.get((scheme, case)) for scheme in manifest["schemes"]}
+        f = fig_dir / f"{tag}_fig11{label}_rates_{case}.png"
+        figure_tracking(faulted, [(a, f"attitude.{a}_ref", f"plant.{a}") for a in AXES], f"Body rates, {manifest['cases'][case]['title']} (Fig 11{label}) — {tag}", f, "rad/s")
+        figs.append((f"Fig 11{label}: body rates under '{manifest['cases'][case]['title']}'", f))
+        f = fig_dir / f"{tag}_estimates_{case}.png"
+        figure_estimates(faulted, tv, f"Parameter estimates, {manifest['cases'][case]['title']} — {tag}", f,
+                         targets=compensating_values(manifest, case))
+        figs.append((f"Estimates under '{manifest['cases'][case]['title']}' (green: the values that compensate lambda)", f))
+    lines += ["### Figures", ""]
+    for caption, path in figs:
+        lines += [f"**{caption}**", "", f"![{caption}](figures/{path.name})", ""]
+    return lines
+
+
+def _claims_table(manifest: dict, by: dict, series: dict, setting: str) -> list[str]:
+    lines: list[str] = []
+    lines += ["### What the runs support", "", "| claim of the paper | verdict | evidence (from the numbers above) |", "| --- | --- | --- |"]
+    for claim, verdict, evidence in claims(manifest, by, series, setting):
+        lines.append(f"| {claim} | **{verdict}** | {evidence} |")
+    lines.append("")
+
+    return lines
 
 
 def _git_note() -> str:

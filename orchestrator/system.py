@@ -466,7 +466,7 @@ class Instance:
         try:
             from fmpy.logging import addLoggerProxy
 
-            addLoggerProxy(ctypes.byref(callbacks))
+            del addLoggerProxy  # not used: fmpy's proxy keeps ONE global logger, so all FMUs' messages would reach the last instance
         except Exception:  # pragma: no cover - proxy only formats variadic messages
             pass
         self._callbacks = callbacks

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 from math import isfinite
 
-from uavcosim_fmus.components.base import UavComponent
-from uavcosim_fmus.components.plant import declare_disturbance_shape
-from uavcosim_fmus.core import attitude_control as ac
-from uavcosim_fmus.core import params
-from uavcosim_fmus.core.attitude_model import disturbance_shape
-from uavcosim_fmus.core.rotations import check_not_singular
+from .base import UavComponent
+from .plant import declare_disturbance_shape
+from ..core import attitude_control as ac
+from ..core import params
+from ..core.attitude_model import disturbance_shape
+from ..core.rotations import check_not_singular
 
 INPUTS = (
     ("phi_ref", "rad", "Desired roll angle"), ("theta_ref", "rad", "Desired pitch angle"), ("psi_ref", "rad", "Desired yaw angle"),

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from math import isfinite
 
-from uavcosim_fmus.components.base import UavComponent
+from .base import UavComponent
 
 MAX_EVENTS = 4
 

@@ -10,12 +10,12 @@ from __future__ import annotations
 import math
 from math import isfinite
 
-from uavcosim_fmus.components.base import UavComponent
-from uavcosim_fmus.core import params
-from uavcosim_fmus.core.attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
-from uavcosim_fmus.core.mixer import forces_from_commands, relative_rotor_speed
-from uavcosim_fmus.core.plant import STATE_NAMES, PlantParams, integrate
-from uavcosim_fmus.core.rotations import EulerSingularityError, check_not_singular
+from .base import UavComponent
+from ..core import params
+from ..core.attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
+from ..core.mixer import forces_from_commands, relative_rotor_speed
+from ..core.plant import STATE_NAMES, PlantParams, integrate
+from ..core.rotations import EulerSingularityError, check_not_singular
 
 STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("rad",) * 3 + ("rad/s",) * 3
 STATE_TEXT = (

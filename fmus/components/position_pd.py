@@ -7,9 +7,9 @@ from __future__ import annotations
 
 from math import isfinite
 
-from uavcosim_fmus.components.base import UavComponent
-from uavcosim_fmus.core import params
-from uavcosim_fmus.core.position_pd import position_pd
+from .base import UavComponent
+from ..core import params
+from ..core.position_pd import position_pd
 
 REF_INPUTS = (
     [(f"{a}_ref", "m", f"Reference {a} position") for a in "xyz"]

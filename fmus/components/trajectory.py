@@ -7,8 +7,8 @@ x at 10 s and y at 20 s, each lasting 4 s; yaw held at 0.
 from __future__ import annotations
 
 
-from uavcosim_fmus.components.base import UavComponent
-from uavcosim_fmus.core.trajectory import Move, axis_reference
+from .base import UavComponent
+from ..core.trajectory import Move, axis_reference
 
 DEFAULT_MOVES = {"x": (10.0, 1.0), "y": (20.0, 1.0), "z": (0.0, 1.0), "psi": (0.0, 0.0)}  # axis -> (start s, size)
 DEFAULT_DURATION = 4.0

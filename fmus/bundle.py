@@ -1,0 +1,144 @@
+"""What one FMU carries: the modules its class needs, under a package name unique to that build.
+
+pythonfmu FMUs share one ``sys.modules`` per process. If every FMU bundled the same package, the
+first one imported would serve all of them (and a later one whose extraction folder holds a
+different build would silently run the first one's code). So each FMU gets its code under
+``uavcosim_<Identifier>_<hash>``, the hash taken over everything bundled, and the pythonfmu runtime
+it needs is bundled inside that package as ``<package>._pythonfmu``. Nothing in an FMU then has a
+module name another FMU or build could own.
+
+Only the import closure of the component's module is bundled (found by reading ``import``
+statements, not by importing), plus ``params/*.toml`` when ``core/params.py`` is part of it.
+Bundled files are rewritten in exactly one way: import lines naming ``uavcosim_fmus`` or
+``pythonfmu`` name the unique package instead.
+"""
+from __future__ import annotations
+
+import ast
+import hashlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+PACKAGE = "uavcosim_fmus"
+PACKAGE_DIR = Path(__file__).resolve().parent
+RUNTIME = "_pythonfmu"  # subpackage holding pythonfmu's runtime modules inside each FMU
+# pythonfmu's modules an FMU imports at run time (the builder and its CLI are not needed).
+PYTHONFMU_RUNTIME = ("enums.py", "fmi2slave.py", "variables.py", "logmsg.py", "default_experiment.py", "_version.py")
+
+_IMPORT_LINE = re.compile(r"^(\s*(?:from|import)\s+)(uavcosim_fmus|pythonfmu)\b", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """The files of one FMU's code: path inside the unique package -> source file."""
+
+    files: dict[str, Path]
+    entry_module: str  # dotted module path of the component class, relative to the package
+
+    def digest(self, *extra: bytes) -> str:
+        h = hashlib.sha256()
+        for rel in sorted(self.files):
+            h.update(f"\0{rel}\0".encode())
+            h.update(self.files[rel].read_bytes())
+        for e in extra:
+            h.update(b"\0" + e)
+        return h.hexdigest()
+
+
+def unique_package(identifier: str, digest: str) -> str:
+    return f"uavcosim_{identifier}_{digest[:12]}"
+
+
+def rewrite_imports(text: str, package: str) -> str:
+    """Import lines naming uavcosim_fmus or pythonfmu name ``package`` (or its runtime) instead."""
+    return _IMPORT_LINE.sub(lambda m: m.group(1) + (package if m.group(2) == PACKAGE else f"{package}.{RUNTIME}"), text)
+
+
+def _module_file(parts: tuple[str, ...]) -> Optional[Path]:
+    """The file of module uavcosim_fmus.<parts...> (a package's __init__.py), or None."""
+    base = PACKAGE_DIR.joinpath(*parts)
+    if base.with_suffix(".py").is_file():
+        return base.with_suffix(".py")
+    if (base / "__init__.py").is_file():
+        return base / "__init__.py"
+    return None
+
+
+def _imported(tree: ast.AST, package: tuple[str, ...]) -> set[tuple[str, ...]]:
+    """uavcosim_fmus modules (as parts below the package) a module imports; ``package`` is the
+    importing module's package, for relative imports."""
+    found = set()
+    for node in ast.walk(tree):
+        names: list[tuple[str, ...]] = []
+        if isinstance(node, ast.Import):
+            names = [tuple(a.name.split(".")) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)] if node.level > 1 else package
+                mod = base + tuple((node.module or "").split(".")) if node.module else base
+                mod = (PACKAGE,) + mod
+            else:
+                mod = tuple((node.module or "").split("."))
+            names = [mod] + [mod + (a.name,) for a in node.names]  # "from pkg import module"
+        for name in names:
+            if name[:1] == (PACKAGE,):
+                found.add(name[1:])
+    return found
+
+
+def collect(entry: str, extra_module: Optional[Path] = None) -> Bundle:
+    """The bundle of the class in module ``entry`` (``uavcosim_fmus.x.y``, or the name of
+    ``extra_module``, a single top-level file that is bundled into the package)."""
+    import pythonfmu
+
+    files: dict[str, Path] = {"__init__.py": PACKAGE_DIR / "__init__.py"}
+    todo: list[tuple[tuple[str, ...], Path]] = []
+    if extra_module is not None:
+        files[extra_module.name] = extra_module
+        todo.append(((), extra_module))
+        entry_module = extra_module.stem
+    else:
+        parts = tuple(entry.split("."))[1:]
+        todo.append((parts[:-1], _module_file(parts)))
+        entry_module = ".".join(parts)
+        files["/".join(parts) + ".py"] = _module_file(parts)
+    seen: set[Path] = set()
+    while todo:
+        package, path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        for parts in _imported(ast.parse(path.read_text(), str(path)), package):
+            file = _module_file(parts)
+            if file is None:
+                continue  # "from pkg import name" where name is not a module
+            rel = file.relative_to(PACKAGE_DIR).as_posix()
+            for i in range(1, len(parts)):  # every enclosing package's __init__.py
+                init = PACKAGE_DIR.joinpath(*parts[:i], "__init__.py")
+                files.setdefault(init.relative_to(PACKAGE_DIR).as_posix(), init)
+            files[rel] = file
+            todo.append((parts if file.name == "__init__.py" else parts[:-1], file))
+    if "core/params.py" in files:
+        for toml in sorted((PACKAGE_DIR / "params").glob("*.toml")):
+            files[f"params/{toml.name}"] = toml
+    runtime = Path(pythonfmu.__file__).resolve().parent
+    for name in PYTHONFMU_RUNTIME:
+        files[f"{RUNTIME}/{name}"] = runtime / name
+    return Bundle(files, entry_module)
+
+
+def write(bundle: Bundle, package: str, dest: Path) -> Path:
+    """Write the bundle as package ``package`` under directory ``dest``; return the package dir."""
+    root = dest / package
+    for rel, src in bundle.files.items():
+        out = root / rel
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if out.suffix == ".py":
+            out.write_text(rewrite_imports(src.read_text(), package))
+        else:
+            out.write_bytes(src.read_bytes())
+    (root / RUNTIME / "__init__.py").write_text(
+        '"""pythonfmu\'s run-time modules, bundled under this FMU\'s own package name."""\n')
+    return root

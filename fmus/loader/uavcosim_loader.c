@@ -1,0 +1,303 @@
+/*
+ * uavcosim_loader.c -- the FMI 2.0 Co-Simulation entry points of every uavcosim FMU (linux64).
+ *
+ * The FMU's Python code runs in pythonfmu's export library (binaries/linux64/pythonfmu-export.so),
+ * which calls the Python C API but does not link libpython: it only loads into a process that
+ * already has an interpreter. This library is what the host loads (<modelIdentifier>.so). On the
+ * first fmi2Instantiate it makes sure a CPython >= 3.11 is in the process, then loads pythonfmu's
+ * library next to it and forwards every fmi2 call to it.
+ *
+ * Where the interpreter comes from, in this order:
+ *   1. the host's own: a process that already has Py_IsInitialized (an importer written in
+ *      Python such as fmpy); it must be >= 3.11, another libpython cannot be added beside it;
+ *   2. $UAVCOSIM_PYTHON_LIBRARY: a path (or soname) of libpython; when set, nothing else is tried;
+ *   3. the library of the interpreter that built the FMU (UAVCOSIM_RECORDED_LIBPYTHON, compiled in);
+ *   4. the usual sonames libpython3.11.so.1.0 ... libpython3.14.so.1.0 (the dynamic linker's path).
+ * It is loaded RTLD_GLOBAL so that pythonfmu's library and Python's extension modules resolve
+ * against it; pythonfmu's library initialises it when the host has none. When nothing fits,
+ * fmi2Instantiate logs what it tried and what to install or set, and returns NULL.
+ *
+ * Per instance, the host's callbacks are kept and pythonfmu gets a logger of ours: it formats the
+ * message (FMI loggers take printf-style arguments) and hands it to the host's logger with that
+ * host environment, '%' escaped, so every instance's messages reach its own importer callback.
+ *
+ * Build: cc -shared -fPIC -O2 -I<FMI 2.0 headers> [-DUAVCOSIM_RECORDED_LIBPYTHON='"path"']
+ *        uavcosim_loader.c -o <modelIdentifier>.so -ldl -lpthread
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifndef UAVCOSIM_RECORDED_LIBPYTHON
+#define UAVCOSIM_RECORDED_LIBPYTHON ""
+#endif
+#define WRAPPER_FILE "pythonfmu-export.so"
+#define MIN_MINOR 11 /* CPython 3.11: the bundled code needs tomllib */
+
+/* ------------------------------------------------------------------ pythonfmu's entry points */
+#define FMI_FUNCTIONS(X)                                                                        \
+    X(SetDebugLogging) X(Instantiate) X(FreeInstance) X(SetupExperiment)                        \
+    X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal)       \
+    X(GetInteger) X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) X(SetBoolean)             \
+    X(SetString) X(GetFMUstate) X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize)        \
+    X(SerializeFMUstate) X(DeSerializeFMUstate) X(GetDirectionalDerivative)                     \
+    X(SetRealInputDerivatives) X(GetRealOutputDerivatives) X(DoStep) X(CancelStep) X(GetStatus) \
+    X(GetRealStatus) X(GetIntegerStatus) X(GetBooleanStatus) X(GetStringStatus)
+
+static struct {
+#define FIELD(name) fmi2##name##TYPE *name;
+    FMI_FUNCTIONS(FIELD)
+#undef FIELD
+} W;
+
+static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
+static int g_loaded = 0;          /* W is filled */
+static char g_problem[4096] = ""; /* why loading failed (kept: every later instantiate reports it) */
+
+typedef struct {
+    fmi2Component inner;                     /* pythonfmu's instance */
+    fmi2CallbackFunctions host;              /* the importer's callbacks */
+    fmi2CallbackFunctions relay;             /* given to pythonfmu: our logger, env = this record */
+} Instance;
+
+#define INNER(c) (((Instance *)(c))->inner)
+
+static void append(char *buf, size_t size, const char *fmt, ...) {
+    size_t used = strlen(buf);
+    if (used + 1 >= size) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf + used, size - used, fmt, ap);
+    va_end(ap);
+}
+
+/* "3.11.7 (main, ...)" -> 0 if at least 3.MIN_MINOR; otherwise a reason in `why`. */
+static int check_version(void *lib, const char *what, char *why, size_t size) {
+    const char *(*get_version)(void) = (const char *(*)(void))dlsym(lib, "Py_GetVersion");
+    int major = 0, minor = 0;
+    if (get_version == NULL || sscanf(get_version(), "%d.%d", &major, &minor) != 2) {
+        snprintf(why, size, "%s: not a CPython library (no Py_GetVersion)", what);
+        return -1;
+    }
+    if (major != 3 || minor < MIN_MINOR) {
+        snprintf(why, size, "%s is CPython %d.%d, but this FMU needs CPython >= 3.%d", what, major, minor, MIN_MINOR);
+        return -1;
+    }
+    return 0;
+}
+
+/* Load a libpython RTLD_GLOBAL and check its version; 0 on success, else a reason appended. */
+static int try_library(const char *name, const char *origin) {
+    char why[1024];
+    void *lib = dlopen(name, RTLD_NOW | RTLD_GLOBAL);
+    if (lib == NULL) {
+        append(g_problem, sizeof g_problem, "\n  %s %s: %s", origin, name, dlerror());
+        return -1;
+    }
+    if (check_version(lib, name, why, sizeof why) != 0) {
+        append(g_problem, sizeof g_problem, "\n  %s %s", origin, why);
+        dlclose(lib);
+        return -1;
+    }
+    return 0;
+}
+
+static int find_python(void) {
+    static const char *sonames[] = {"libpython3.11.so.1.0", "libpython3.12.so.1.0", "libpython3.13.so.1.0",
+                                    "libpython3.14.so.1.0", NULL};
+    char why[1024];
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) { /* the host has an interpreter */
+        if (check_version(RTLD_DEFAULT, "the host process's Python", why, sizeof why) == 0) return 0;
+        snprintf(g_problem, sizeof g_problem, "%s; a second interpreter cannot be loaded beside it. "
+                 "Run the FMU from an importer with CPython >= 3.%d, or from a host without Python.", why, MIN_MINOR);
+        return -1;
+    }
+    snprintf(g_problem, sizeof g_problem, "no CPython >= 3.%d shared library found. Tried:", MIN_MINOR);
+    const char *env = getenv("UAVCOSIM_PYTHON_LIBRARY");
+    if (env != NULL && env[0] != '\0') {
+        if (try_library(env, "$UAVCOSIM_PYTHON_LIBRARY =") == 0) return 0;
+        append(g_problem, sizeof g_problem, "\nFix or unset UAVCOSIM_PYTHON_LIBRARY (it names the libpython to use).");
+        return -1;
+    }
+    append(g_problem, sizeof g_problem, "\n  $UAVCOSIM_PYTHON_LIBRARY: not set");
+    if (UAVCOSIM_RECORDED_LIBPYTHON[0] != '\0' && try_library(UAVCOSIM_RECORDED_LIBPYTHON, "recorded at build:") == 0)
+        return 0;
+    for (const char **s = sonames; *s != NULL; s++)
+        if (try_library(*s, "soname") == 0) return 0;
+    append(g_problem, sizeof g_problem,
+           "\nInstall CPython >= 3.%d with its shared library (e.g. Debian/Ubuntu: apt install libpython3.11), "
+           "or set UAVCOSIM_PYTHON_LIBRARY to the path of libpython3.X.so.1.0.", MIN_MINOR);
+    return -1;
+}
+
+static int load_wrapper(void) {
+    Dl_info info;
+    char path[4096];
+    if (dladdr((void *)&load_wrapper, &info) == 0 || info.dli_fname == NULL) {
+        snprintf(g_problem, sizeof g_problem, "cannot locate this FMU's own binary (dladdr failed)");
+        return -1;
+    }
+    snprintf(path, sizeof path, "%s", info.dli_fname);
+    char *slash = strrchr(path, '/');
+    if (slash != NULL) slash[1] = '\0'; else path[0] = '\0';
+    append(path, sizeof path, "%s", WRAPPER_FILE);
+    void *lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (lib == NULL) {
+        snprintf(g_problem, sizeof g_problem, "cannot load pythonfmu's library %s: %s", path, dlerror());
+        return -1;
+    }
+#define RESOLVE(name)                                                                              \
+    if ((W.name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name)) == NULL) {                         \
+        snprintf(g_problem, sizeof g_problem, "%s does not export fmi2" #name, path);              \
+        return -1;                                                                                 \
+    }
+    FMI_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    return 0; /* never unloaded: the interpreter may hold references into it until exit */
+}
+
+/* 0 when pythonfmu's library is ready; loads it (and an interpreter) once per process. */
+static int ensure_loaded(void) {
+    pthread_mutex_lock(&g_lock);
+    if (!g_loaded && g_problem[0] == '\0') {
+        if (find_python() == 0 && load_wrapper() == 0) g_loaded = 1;
+    }
+    int ok = g_loaded;
+    pthread_mutex_unlock(&g_lock);
+    return ok ? 0 : -1;
+}
+
+/* FMI loggers take a printf format: pass text through it unchanged by doubling every '%'. */
+static void escape_percent(const char *text, char *out, size_t size) {
+    size_t j = 0;
+    for (size_t i = 0; text[i] != '\0' && j + 2 < size; i++) {
+        if (text[i] == '%') out[j++] = '%';
+        out[j++] = text[i];
+    }
+    out[j] = '\0';
+}
+
+/* ------------------------------------------------------------------ the per-instance logger */
+static void relay_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                         fmi2String message, ...) {
+    Instance *self = (Instance *)env;
+    char text[8192], escaped[16384];
+    va_list ap;
+    va_start(ap, message);
+    vsnprintf(text, sizeof text, message ? message : "", ap);
+    va_end(ap);
+    escape_percent(text, escaped, sizeof escaped);
+    if (self->host.logger != NULL)
+        self->host.logger(self->host.componentEnvironment, name, status, category, escaped);
+}
+
+/* ------------------------------------------------------------------ FMI functions */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    if (functions == NULL) return NULL;
+    if (ensure_loaded() != 0) {
+        if (functions->logger != NULL) {
+            char escaped[8192];
+            escape_percent(g_problem, escaped, sizeof escaped);
+            functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2Error,
+                              "logStatusError", escaped);
+        }
+        return NULL;
+    }
+    Instance *self = (Instance *)calloc(1, sizeof *self);
+    if (self == NULL) return NULL;
+    self->host = *functions;
+    self->relay = *functions;
+    self->relay.logger = relay_logger;
+    self->relay.componentEnvironment = self;
+    self->inner = W.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &self->relay, visible, loggingOn);
+    if (self->inner == NULL) {
+        free(self);
+        return NULL;
+    }
+    return self;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    if (c == NULL) return;
+    W.FreeInstance(INNER(c));
+    free(c);
+}
+
+/* Every other function: the same call on pythonfmu's instance. */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    return W.SetDebugLogging(INNER(c), on, n, cats);
+}
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start, fmi2Boolean stopDef,
+                               fmi2Real stop) {
+    return W.SetupExperiment(INNER(c), tolDef, tol, start, stopDef, stop);
+}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return W.EnterInitializationMode(INNER(c)); }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return W.ExitInitializationMode(INNER(c)); }
+fmi2Status fmi2Terminate(fmi2Component c) { return W.Terminate(INNER(c)); }
+fmi2Status fmi2Reset(fmi2Component c) { return W.Reset(INNER(c)); }
+
+#define GETSET(T, t)                                                                               \
+    fmi2Status fmi2Get##T(fmi2Component c, const fmi2ValueReference vr[], size_t n, t v[]) {      \
+        return W.Get##T(INNER(c), vr, n, v);                                                       \
+    }                                                                                              \
+    fmi2Status fmi2Set##T(fmi2Component c, const fmi2ValueReference vr[], size_t n, const t v[]) { \
+        return W.Set##T(INNER(c), vr, n, v);                                                       \
+    }
+GETSET(Real, fmi2Real)
+GETSET(Integer, fmi2Integer)
+GETSET(Boolean, fmi2Boolean)
+GETSET(String, fmi2String)
+#undef GETSET
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { return W.GetFMUstate(INNER(c), s); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { return W.SetFMUstate(INNER(c), s); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { return W.FreeFMUstate(INNER(c), s); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
+    return W.SerializedFMUstateSize(INNER(c), s, size);
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte bytes[], size_t size) {
+    return W.SerializeFMUstate(INNER(c), s, bytes, size);
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *s) {
+    return W.DeSerializeFMUstate(INNER(c), bytes, size, s);
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+    return W.GetDirectionalDerivative(INNER(c), u, nu, z, nz, dv, dz);
+}
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer order[], const fmi2Real v[]) {
+    return W.SetRealInputDerivatives(INNER(c), vr, n, order, v);
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer order[], fmi2Real v[]) {
+    return W.GetRealOutputDerivatives(INNER(c), vr, n, order, v);
+}
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    return W.DoStep(INNER(c), t, h, noSetFMUStatePriorToCurrentPoint);
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { return W.CancelStep(INNER(c)); }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) { return W.GetStatus(INNER(c), k, v); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    return W.GetRealStatus(INNER(c), k, v);
+}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
+    return W.GetIntegerStatus(INNER(c), k, v);
+}
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
+    return W.GetBooleanStatus(INNER(c), k, v);
+}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
+    return W.GetStringStatus(INNER(c), k, v);
+}

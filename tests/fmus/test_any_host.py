@@ -1,0 +1,106 @@
+"""The FMUs in a host without Python: a C program (compiled here, linking no Python, no LD_PRELOAD)
+loads each built FMU's linux64 binary, runs two instances for 1000 steps, and must print the same
+outputs as fmpy computes for the same inputs in this process."""
+from __future__ import annotations
+
+import os
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import pytest
+
+from _fmi import free, instantiate, model_description
+
+HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi_host.c"
+STEPS = 1000
+H = 0.005
+# Inputs held over the whole run (unlisted inputs stay at their start value 0): enough to move
+# every output without diverging in 5 s.
+INPUTS = {
+    "QuadrotorPlant": {"thrust": 0.62, "tau_p": 1e-6, "tau_q": -2e-6, "tau_r": 5e-7},
+    "PositionPD": {"x_ref": 1.0, "z_ref": 0.5, "vy_ref": 0.1, "az_ref": 0.2, "x": 0.1, "vz": -0.05, "phi": 0.02},
+    "AttitudeCAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "AttitudeNAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "FaultBlock": {"u": 0.3},
+    "ReferenceTrajectory": {},
+}
+
+
+def _clean_env(**extra) -> dict:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "UAVCOSIM_PYTHON_LIBRARY")}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory) -> Path:
+    from uavcosim_fmus import native
+
+    exe = tmp_path_factory.mktemp("c_host") / "fmi_host"
+    proc = subprocess.run([native.compiler(), "-O1", "-Wall", f"-I{native.fmi_include_dir()}", str(HOST_SOURCE),
+                           "-o", str(exe), "-ldl"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    needed = subprocess.run(["readelf", "-d", str(exe)], capture_output=True, text=True).stdout
+    assert "NEEDED" in needed and "python" not in needed.lower()
+    return exe
+
+
+def _run_host(c_host, fmu: Path, inputs: dict, env=None, steps=STEPS):
+    md = model_description(fmu)
+    unzipped = Path(fmpy.extract(str(fmu)))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    args = [str(c_host), str(unzipped / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
+            md.guid, (unzipped / "resources").as_uri(), repr(H), str(steps),
+            ",".join(f"{vr[n]}={v!r}" for n, v in inputs.items()), ",".join(str(vr[n]) for n in outputs)]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env or _clean_env())
+    return proc, outputs
+
+
+def _fmpy_outputs(fmu: Path, inputs: dict, outputs: list[str]) -> list[float]:
+    inst = instantiate(fmu, "fmpy", **inputs)
+    try:
+        for i in range(STEPS):
+            inst.set(**inputs)
+            inst.slave.doStep(i * H, H)
+        return inst.get(*outputs)
+    finally:
+        free(inst)
+
+
+def test_c_host_without_python_runs_every_fmu_like_fmpy(built_fmus, c_host):
+    assert set(INPUTS) == set(built_fmus)
+    for ident, fmu in built_fmus.items():
+        proc, outputs = _run_host(c_host, fmu, INPUTS[ident])
+        assert proc.returncode == 0, f"{ident}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        lines = proc.stdout.splitlines()
+        assert len(lines) == 2, proc.stdout
+        expected = _fmpy_outputs(fmu, INPUTS[ident], outputs)
+        for line in lines:
+            got = [float(x) for x in line.split(":")[1].split()]
+            assert got == expected, f"{ident}: C host {got} != fmpy {expected}"
+
+
+def test_no_python_library_gives_null_and_says_what_to_set(built_fmus, c_host):
+    proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
+                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="/nonexistent/libpython3.11.so.1.0"))
+    assert proc.returncode == 4, proc.stderr  # fmi2Instantiate returned NULL
+    assert "no CPython >= 3.11 shared library found" in proc.stderr
+    assert "/nonexistent/libpython3.11.so.1.0" in proc.stderr and "UAVCOSIM_PYTHON_LIBRARY" in proc.stderr
+
+
+def test_a_library_that_is_not_cpython_is_refused(built_fmus, c_host):
+    """A library that is not CPython >= 3.11 is named and refused (here: the C library)."""
+    proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
+                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="libc.so.6"))
+    assert proc.returncode == 4 and "libc.so.6: not a CPython library" in proc.stderr, proc.stderr
+
+
+def test_loader_source_and_both_binaries_are_in_the_fmu(built_fmus):
+    for ident, fmu in built_fmus.items():
+        names = set(zipfile.ZipFile(fmu).namelist())
+        assert {f"binaries/linux64/{ident}.so", "binaries/linux64/pythonfmu-export.so",
+                "sources/uavcosim_loader.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names, ident

@@ -36,6 +36,7 @@ import argparse
 import hashlib
 import importlib.util
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -376,12 +377,17 @@ DOC_HEADER = """\
      FMUs' modelDescription.xml. Do not edit by hand: tests/fmus/test_build.py checks that this
      file equals what the current FMUs generate. -->
 
-All components are FMI 2.0 Co-Simulation FMUs built with pythonfmu. They need a CPython 3
-interpreter in the importing process (their bundled code needs only the standard library) -- load them from Python, e.g. with fmpy --
-and must be instantiated with `loggingOn=True` for their error messages to reach the importer.
+All components are FMI 2.0 Co-Simulation FMUs built with pythonfmu, behind a small C loader: they
+need CPython >= 3.11 (standard library only), the importer's own interpreter when it is written in
+Python (e.g. fmpy), otherwise a libpython the loader finds itself (docs/external-tools.md). Each
+carries its code under its own package name, so any FMUs and builds run side by side in one
+process. Instantiate with `loggingOn=True` for their error messages to reach the importer.
 A failed step makes `fmi2DoStep` return `fmi2Discard` (fmpy raises `FMICallException`); a failed
 parameter check makes `fmi2ExitInitializationMode` return `fmi2Fatal`. Outputs are computed at
-`fmi2ExitInitializationMode` and in `fmi2DoStep` only.
+`fmi2ExitInitializationMode` and in `fmi2DoStep` only. Every FMU supports
+`fmi2Get/SetFMUstate` and `fmi2(De)SerializeFMUstate`, capturing all of its state. The range
+column is the model description's `min`/`max` (checked at initialisation; "> 0" is written as
+`min` = the smallest positive double, FMI's `min` being inclusive).
 
 """
 
@@ -399,11 +405,11 @@ def render_interfaces(fmus: dict[str, Path]) -> str:
         parts.append(f"## {ident}\n\n{description}\n\n")
         parts.append(f"Default step {de.stepSize} s (start {de.startTime}, stop {de.stopTime}); "
                      f"variable communication step: {str(cs.canHandleVariableCommunicationStepSize).lower()}.\n\n")
-        parts.append("| name | causality | variability | type | unit | start | description |\n")
-        parts.append("|---|---|---|---|---|---|---|\n")
+        parts.append("| name | causality | variability | type | unit | start | range | description |\n")
+        parts.append("|---|---|---|---|---|---|---|---|\n")
         for v in md.modelVariables:
             cells = [f"`{v.name}`", v.causality, v.variability, v.type, v.unit or "",
-                     "" if v.start is None else str(v.start), v.description or ""]
+                     "" if v.start is None else str(v.start), _range_text(v), v.description or ""]
             parts.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |\n")
         groups: dict[str, list[str]] = {}  # inputs -> outputs depending on exactly those
         for u in md.outputs:
@@ -421,6 +427,18 @@ def render_interfaces(fmus: dict[str, Path]) -> str:
         else:
             parts.append(" none.\n\n")
     return "".join(parts).rstrip("\n") + "\n"
+
+
+def _range_text(v) -> str:
+    """A variable's min/max as the interface tables show it."""
+    low, high = v.min, v.max
+    if low is None and high is None:
+        return ""
+    if high is None:
+        return "> 0" if float(low) == math.nextafter(0.0, 1.0) else f">= {low}"
+    if low is None:
+        return f"<= {high}"
+    return f"{low}..{high}"
 
 
 def write_docs(path, fmus: Optional[dict[str, Path]] = None, out_dir=DEFAULT_OUT) -> Path:

@@ -8,8 +8,6 @@ alpha_discretisation (0: alpha as given; 1: alpha_d = (1 - exp(-alpha h))/h), se
 """
 from __future__ import annotations
 
-from math import isfinite
-
 from .base import UavComponent
 from .plant import declare_disturbance_shape
 from ..core import attitude_control as ac
@@ -24,6 +22,9 @@ INPUTS = (
     ("Omega", "rad/s", "Relative rotor speed (Eq 4)"),
 )
 INPUT_NAMES = tuple(n for n, _, _ in INPUTS)
+# Magnitude (SI units) beyond which a controller quantity counts as run away; physical values
+# are below 1e2 (rates) and 1e-2 (torques, estimates), so this only catches divergence.
+DIVERGENCE_LIMIT = 1e6
 ESTIMATES = (("I_R", "kg.m2", "propeller inertia I_R"), ("k_r", "N.m.s", "rotational drag k_r"), ("delta", "rad/s2", "disturbance amplitude delta"))
 
 
@@ -38,17 +39,22 @@ class AttitudeController(UavComponent):
         super().__init__(**kwargs)
         vehicle, gains = params.vehicle("paper"), params.gains("gs_5ms")
         for axis in ("x", "y", "z"):
-            self.parameter(f"I{axis}", vehicle[f"I{axis}"], "kg.m2", f"Moment of inertia about body {axis} known to the controller")
+            self.parameter(f"I{axis}", vehicle[f"I{axis}"], "kg.m2", f"Moment of inertia about body {axis} known to the controller",
+                           bound=">0")
         declare_disturbance_shape(self)
         self.parameter("K_eta", gains["K_eta"], "1/s", "Angle-to-rate gain: nu2d = J2^-1 K_eta (eta2d - eta2)", tunable=True)
         self.parameter("alpha", gains["alpha"], "1/s", "Rate-tracking gain alpha (Theorems 1, 2)", tunable=True)
         self.integer_parameter(
             "alpha_discretisation", gains["alpha_discretisation"],
-            "How alpha becomes the per-step gain: 0 = alpha as given; 1 = alpha is a continuous rate, use (1 - exp(-alpha h))/h")
+            "How alpha becomes the per-step gain: 0 = alpha as given; 1 = alpha is a continuous rate, use (1 - exp(-alpha h))/h",
+            allowed=(ac.ALPHA_AS_GIVEN, ac.ALPHA_ZOH_EXACT))
         for (name, unit, text), value in zip(self.gain_names, gains[self.gain_key]):
             self.parameter(name, value, unit, text, tunable=True)
         for name, unit, text in ESTIMATES:
             self.parameter(f"{name}_hat0", 0.0, unit, f"Initial estimate of the {text}")
+        self.parameter("divergence_limit", DIVERGENCE_LIMIT, "1",
+                       "A step fails (fmi2Discard) when a torque, desired rate, estimate or model rate "
+                       "exceeds this magnitude in SI units, or is not finite", tunable=True, bound=">0")
         for name, unit, text in INPUTS:
             self.input(name, 0.0, unit, text)
         for axis, about in zip("pqr", "xyz"):
@@ -62,13 +68,10 @@ class AttitudeController(UavComponent):
         self._estimates = (0.0, 0.0, 0.0)
         self._last_step = self.default_step
 
+    state_attributes = ("_estimates", "_last_step")
+    _extra_names: tuple[str, ...] = ()
+
     def check_parameters(self) -> None:
-        for name in ("Ix", "Iy", "Iz"):
-            value = getattr(self, name)
-            if not (isfinite(value) and value > 0.0):
-                self.fail(f"parameter {name} must be a finite number > 0, got {value!r}")
-        if self.alpha_discretisation not in (ac.ALPHA_AS_GIVEN, ac.ALPHA_ZOH_EXACT):
-            self.fail(f"parameter alpha_discretisation must be 0 or 1, got {self.alpha_discretisation!r}")
         self.require_finite("K_eta", "alpha", "h_p", "h_q", "h_r", "h_omega",
                             *(n for n, _, _ in self.gain_names), "I_R_hat0", "k_r_hat0", "delta_hat0")
 
@@ -81,6 +84,22 @@ class AttitudeController(UavComponent):
         self._last_step = h
         rates = self._control(t, h)
         self._advance(h, rates)
+        # A sampled adaptive loop that is unstable at this step grows without bound (CAS with
+        # alpha = 300 at 7 ms reached 1e144): fail the step once anything leaves the limit.
+        # One max() over the tuple: NaN and inf fail the comparison too.
+        watched = (self.tau_p, self.tau_q, self.tau_r, self.p_ref, self.q_ref, self.r_ref) + self._estimates + self._extra_state()
+        if not max(map(abs, watched)) <= self.divergence_limit:
+            self._report_divergence(t, h, watched)
+
+    def _extra_state(self) -> tuple:
+        return ()
+
+    def _report_divergence(self, t: float, h: float, watched: tuple) -> None:
+        names = ("tau_p", "tau_q", "tau_r", "p_ref", "q_ref", "r_ref", "I_R_hat", "k_r_hat", "delta_hat") + self._extra_names
+        name, value = next((n, v) for n, v in zip(names, watched) if not abs(v) <= self.divergence_limit)
+        self.fail(f"{name} = {value!r} after the step from t = {t!r} s with step size h = {h!r} s "
+                  f"(beyond divergence_limit {self.divergence_limit:g}, or not finite): the {self.scheme.upper()} "
+                  f"loop is unstable at this step size; reduce h, alpha or the adaptation gains")
 
     def _control(self, t: float, T: float):
         """Compute and publish the outputs at t; return what _advance needs."""
@@ -117,8 +136,14 @@ class AttitudeCAS(AttitudeController):
         ("gamma3", "1/s2", "Adaptation gain of delta (Eq 28)"),
     )
 
+    state_attributes = AttitudeController.state_attributes + ("_model",)
+    _extra_names = ("p_model", "q_model", "r_model")
+
     def _reset_scheme_state(self) -> None:
         self._model = (self.p, self.q, self.r)  # reference model starts at the measured rates (nu~ = 0)
+
+    def _extra_state(self) -> tuple:
+        return self._model
 
     def _scheme_control(self, nu2, nu2d, est, h, alpha):
         inertia = self.inertia

@@ -65,6 +65,7 @@ The hot path (``do_step``, ``get_real``/``set_real``) does no reflection and no 
 """
 from __future__ import annotations
 
+import json
 import math
 import traceback
 from abc import abstractmethod
@@ -82,11 +83,13 @@ __all__ = ["UavComponent", "ComponentError", "InitializationFailed", "VariableIn
 
 # Appended to every model description's `description`: what an importer needs to provide.
 RUNTIME_NOTE = (
-    "Runtime requirement: this FMU embeds Python code (built with pythonfmu). Its binary does not "
-    "link libpython; it needs a CPython 3 interpreter (built and tested with 3.11) already loaded "
-    "in the importing process, e.g. an importer written in Python such as fmpy; the bundled "
-    "code needs only the Python standard library. Instantiate with loggingOn=true to receive error messages; a failed step makes "
-    "fmi2DoStep return fmi2Discard (details in the log), a failed initialisation fmi2Fatal."
+    "Runtime requirement: CPython >= 3.11 (built and tested with 3.11; the bundled Python code, built "
+    "with pythonfmu, needs only its standard library). In an importer written in Python (e.g. fmpy) the "
+    "FMU uses that interpreter, which must be >= 3.11. In any other host the linux64 binary loads "
+    "libpython itself: the library named by $UAVCOSIM_PYTHON_LIBRARY, else the build interpreter's, "
+    "else libpython3.11 to 3.14.so.1.0 from the linker path; if none is found fmi2Instantiate logs what "
+    "to install and returns NULL. Instantiate with loggingOn=true to receive error messages; a failed "
+    "step makes fmi2DoStep return fmi2Discard (details in the log), a failed initialisation fmi2Fatal."
 )
 
 # pythonfmu 0.7.0's C++ loader, on every fmi2Instantiate, re-executes the FMU's entry script
@@ -126,9 +129,14 @@ MODEL_OPTIONS = {
     "canHandleVariableCommunicationStepSize": True,
     "canInterpolateInputs": False,
     "canBeInstantiatedOnlyOncePerProcess": False,
-    "canGetAndSetFMUstate": False,
-    "canSerializeFMUstate": False,
+    "canGetAndSetFMUstate": True,
+    "canSerializeFMUstate": True,
 }
+
+
+# Physical bounds of Real parameters: key -> (model description min, what the message says).
+# FMI's min is inclusive, so "> 0" is written as the smallest positive double.
+BOUNDS = {">0": (math.nextafter(0.0, 1.0), "a finite number > 0"), ">=0": (0.0, "a finite number >= 0")}
 
 
 class ComponentError(Exception):
@@ -178,21 +186,36 @@ class UavComponent(Fmi2Slave):
         # here, so components need no per-input checks on their hot path.
         self._nonfinite: dict[str, float] = {}
         self.start_time = 0.0  # set by fmi2SetupExperiment
+        self._bounds: dict[str, str] = {}  # Real parameter -> key of BOUNDS
+        self._int_ranges: dict[str, tuple[int, int]] = {}  # Integer parameter -> (min, max)
         # pythonfmu's C++ wrapper passes its logger handle; plain Python instantiation does not.
         self._in_wrapper = "logger" in kwargs
 
     # ------------------------------------------------------------------ declarations
-    def parameter(self, name: str, start: float, unit: str, description: str, *, tunable: bool = False) -> None:
-        """Declare a Real parameter (variability fixed, or tunable; initial exact)."""
+    def parameter(self, name: str, start: float, unit: str, description: str, *, tunable: bool = False,
+                  bound: Optional[str] = None) -> None:
+        """Declare a Real parameter (variability fixed, or tunable; initial exact).
+
+        ``bound`` (">0" or ">=0") is a physical bound: written to the model description as ``min``
+        and checked at initialisation, with a message naming the parameter.
+        """
         self._declare(name, "Real", "parameter", "tunable" if tunable else "fixed", "exact",
                       unit, description, self._real_start(name, start), None)
+        if bound is not None:
+            if bound not in BOUNDS:
+                self.fail(f"{type(self).__name__}: parameter {name!r}: bound must be one of {sorted(BOUNDS)}, got {bound!r}")
+            self._bounds[name] = bound
 
-    def integer_parameter(self, name: str, start: int, description: str, *, tunable: bool = False) -> None:
-        """Declare an Integer parameter (variability fixed, or tunable; initial exact)."""
+    def integer_parameter(self, name: str, start: int, description: str, *, tunable: bool = False,
+                          allowed: Optional[tuple[int, int]] = None) -> None:
+        """Declare an Integer parameter (variability fixed, or tunable; initial exact);
+        ``allowed`` = (min, max), written to the model description and checked at initialisation."""
         if isinstance(start, bool) or not isinstance(start, int):
             self.fail(f"integer parameter {name!r}: start must be an int, got {start!r}")
         self._declare(name, "Integer", "parameter", "tunable" if tunable else "fixed", "exact",
                       None, description, int(start), None)
+        if allowed is not None:
+            self._int_ranges[name] = (int(allowed[0]), int(allowed[1]))
 
     def input(self, name: str, start: float, unit: str, description: str) -> None:
         """Declare a Real input (variability continuous)."""
@@ -292,9 +315,26 @@ class UavComponent(Fmi2Slave):
             if not isfinite(value):
                 raise ComponentError(f"{name} is not finite: {value!r}")
 
+    def _check_bounds(self) -> None:
+        """Fail naming the first parameter outside its declared bound or range."""
+        for name, bound in self._bounds.items():
+            value = getattr(self, name)
+            low, text = BOUNDS[bound]
+            if not (math.isfinite(value) and value >= low):
+                self.fail(f"parameter {name} must be {text}, got {value!r}")
+        for name, (low, high) in self._int_ranges.items():
+            value = getattr(self, name)
+            if not low <= value <= high:
+                allowed = f"{low} or {high}" if high == low + 1 else f"in {low}..{high}"
+                self.fail(f"parameter {name} must be {allowed}, got {value!r}")
+
     # ------------------------------------------------------------------ overridables
     def check_parameters(self) -> None:
         """Validate parameters; called at exit_initialization_mode. Call self.fail(...) on error."""
+
+    def derive(self) -> None:
+        """Build what follows from the parameters alone (at initialisation, and again after an
+        FMU state is restored, since such values are not part of the state)."""
 
     def compute_outputs(self) -> None:
         """Set outputs from the current inputs/state without advancing time (at initialisation)."""
@@ -310,7 +350,9 @@ class UavComponent(Fmi2Slave):
     def exit_initialization_mode(self):
         try:
             self._check_nonfinite()
+            self._check_bounds()
             self.check_parameters()
+            self.derive()
             self.compute_outputs()
         except BaseException as exc:  # noqa: BLE001 -- every failure must become a message
             message = self._record_failure("initialisation", None, exc)
@@ -318,6 +360,13 @@ class UavComponent(Fmi2Slave):
                 _compensate_wrapper_release(self)
             raise InitializationFailed(message) from None
         self._initialized = True
+        self._set_settable()
+
+    def _set_settable(self) -> None:
+        """After initialisation, fixed parameters can no longer be set."""
+        if not self._initialized:
+            self._real_settable, self._int_settable = self._real_names, self._int_names
+            return
         fixed = {v.value_reference for v in self._decls if v.variability == "fixed"}
         self._real_settable = {vr: n for vr, n in self._real_names.items() if vr not in fixed}
         self._int_settable = {vr: n for vr, n in self._int_names.items() if vr not in fixed}
@@ -446,12 +495,73 @@ class UavComponent(Fmi2Slave):
         self._log_error(message)
 
     def _bad_reference(self, function: str, type_: str, exc: KeyError):
-        message = (f"{type(self).__name__} instance {self.instance_name!r}: {function}: value reference "
-                   f"{exc.args[0]!r} is not a {type_} variable of this FMU")
+        self._raise_to_wrapper(f"{type(self).__name__} instance {self.instance_name!r}: {function}: value "
+                               f"reference {exc.args[0]!r} is not a {type_} variable of this FMU")
+
+    def _raise_to_wrapper(self, message: str):
+        """Log ``message`` and raise it (-> fmi2Fatal), compensating the wrapper's error path."""
         self._log_error(message)
         if self._in_wrapper:
             _compensate_wrapper_release(self)
         raise TypeError(message) from None
+
+    # ------------------------------------------------------------------ FMU state
+    # pythonfmu's wrapper calls these for fmi2Get/Set/Free/Serialize/DeSerializeFMUstate. The
+    # state is every declared variable, the private attributes named by ``state_attributes``
+    # (integrators, estimates, filters: tuples of floats or floats) and the base's own flags;
+    # what ``derive`` builds from parameters is rebuilt on restore. Values are stored as they are
+    # (immutable), and serialised as JSON, whose float text round-trips exactly.
+    state_attributes: tuple[str, ...] = ()
+    STATE_FORMAT = 1
+
+    def _get_fmu_state(self) -> dict:
+        d = self.__dict__
+        return {
+            "format": self.STATE_FORMAT, "class": type(self).__name__,
+            "variables": {v.name: d[v.name] for v in self._decls},
+            "private": {a: d.get(a) for a in self.state_attributes},
+            "base": {"initialized": self._initialized, "failure": self._failure,
+                     "nonfinite": dict(self._nonfinite), "start_time": self.start_time},
+        }
+
+    def _set_fmu_state(self, state: dict) -> None:
+        try:
+            self._restore(state)
+        except Exception as exc:  # noqa: BLE001 -- a bad state must become a message, not a crash
+            self._raise_to_wrapper(f"{type(self).__name__} instance {self.instance_name!r}: cannot restore "
+                                   f"the FMU state: {exc}")
+
+    def _restore(self, state: dict) -> None:
+        if not isinstance(state, dict) or state.get("format") != self.STATE_FORMAT:
+            raise ValueError(state.get("invalid") if isinstance(state, dict) and "invalid" in state
+                             else f"not a state of format {self.STATE_FORMAT} written by this FMU")
+        if state.get("class") != type(self).__name__:
+            raise ValueError(f"it was saved by {state.get('class')!r}")
+        names = [v.name for v in self._decls]
+        if sorted(state["variables"]) != sorted(names) or sorted(state["private"]) != sorted(self.state_attributes):
+            raise ValueError("its variables differ from this FMU's")
+        d = self.__dict__
+        d.update(state["variables"])
+        for name, value in state["private"].items():
+            d[name] = _as_tuples(value)
+        base = state["base"]
+        self._initialized, self._failure = bool(base["initialized"]), base["failure"]
+        self._nonfinite, self.start_time = dict(base["nonfinite"]), float(base["start_time"])
+        self._set_settable()
+        if self._initialized:
+            self.derive()
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict) -> bytes:
+        return json.dumps(state, separators=(",", ":")).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict:
+        # Never raises (the wrapper's error path needs an instance): _restore reports the problem.
+        try:
+            return json.loads(bytes(data).decode("utf-8"))
+        except (ValueError, TypeError) as exc:
+            return {"invalid": f"the serialised state is not valid ({type(exc).__name__}: {exc})"}
 
     # ------------------------------------------------------------------ model description
     def to_xml(self, model_options: Optional[dict] = None) -> Element:
@@ -494,6 +604,13 @@ class UavComponent(Fmi2Slave):
                     # pythonfmu writes "%.16g", which does not round-trip about a quarter of all
                     # doubles (9.8 -> "9.800000000000001"); repr() is the shortest exact form.
                     real.set("start", repr(float(info.start)))
+                if info.name in self._bounds:
+                    real.set("min", repr(BOUNDS[self._bounds[info.name]][0]))
+            elif info.name in self._int_ranges:
+                integer = sv.find("Integer")
+                low, high = self._int_ranges[info.name]
+                integer.set("min", str(low))
+                integer.set("max", str(high))
 
         # ModelStructure: Outputs and InitialUnknowns with dependencies (indices are 1-based).
         index = {v.name: v.value_reference + 1 for v in self._decls}
@@ -515,6 +632,11 @@ class UavComponent(Fmi2Slave):
             # At initialisation an output may also depend on any parameter (we do not know which).
             _set_dependencies(ini, sorted(set(deps) | set(parameters)))
         return root
+
+
+def _as_tuples(value):
+    """JSON gives lists where the state held tuples."""
+    return tuple(_as_tuples(v) for v in value) if isinstance(value, list) else value
 
 
 def _set_dependencies(element: Element, deps: list[int]) -> None:

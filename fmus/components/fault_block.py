@@ -33,7 +33,7 @@ class FaultBlock(UavComponent):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.integer_parameter("n_events", 0, f"Number of scheduled events used (0..{MAX_EVENTS}); "
-                                              "events beyond it are ignored")
+                                              "events beyond it are ignored", allowed=(0, MAX_EVENTS))
         self.parameter("k0", 1.0, "1", "Gain before the first event (1: no loss of effectiveness)")
         self.parameter("b0", 0.0, "N.m", "Bias before the first event")
         for i in range(1, MAX_EVENTS + 1):
@@ -49,15 +49,19 @@ class FaultBlock(UavComponent):
 
     def check_parameters(self) -> None:
         n = self.n_events
-        if not 0 <= n <= MAX_EVENTS:
-            self.fail(f"parameter n_events must be in 0..{MAX_EVENTS}, got {n!r}")
         names = ["k0", "b0"] + [f"{p}{i}" for i in range(1, n + 1) for p in "tkb"]
         self.require_finite(*names)
-        times = tuple(float(getattr(self, f"t{i}")) for i in range(1, n + 1))
+        times = self._event_times()
         for a, b in zip(times, times[1:]):
             if not b > a:
                 self.fail(f"event times must increase, got {', '.join(f'{t:g}' for t in times)}")
-        self._times = times
+
+    def _event_times(self) -> tuple[float, ...]:
+        return tuple(float(getattr(self, f"t{i}")) for i in range(1, self.n_events + 1))
+
+    def derive(self) -> None:
+        n = self.n_events
+        self._times = self._event_times()
         self._values = ((float(self.k0), float(self.b0)),) + tuple(
             (float(getattr(self, f"k{i}")), float(getattr(self, f"b{i}"))) for i in range(1, n + 1))
 

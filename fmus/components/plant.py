@@ -39,8 +39,8 @@ VEHICLE_VARIABLES = (  # name, unit, description
     ("k_f", "N.s2", "Rotor thrust coefficient f_i = k_f Omega_i^2 (not in Table 1; docs/model.md)"),
     ("delta", "rad/s2", "Disturbance amplitude: nu2' gains h(t) delta (paper: 0.2)"),
 )
-POSITIVE = ("m", "Ix", "Iy", "Iz", "k_f", "l", "d", "dt_internal")
-NON_NEGATIVE = ("g", "k_t", "k_r")
+# Physical bounds of the vehicle parameters (model description min, checked at initialisation).
+BOUNDS = {**dict.fromkeys(("m", "Ix", "Iy", "Iz", "k_f", "l", "d"), ">0"), **dict.fromkeys(("g", "k_t", "k_r"), ">=0")}
 
 
 def declare_disturbance_shape(component: UavComponent) -> None:
@@ -60,9 +60,9 @@ class QuadrotorPlant(UavComponent):
         super().__init__(**kwargs)
         vehicle = params.vehicle("paper")
         for name, unit, text in VEHICLE_VARIABLES:
-            self.parameter(name, vehicle[name], unit, text)
+            self.parameter(name, vehicle[name], unit, text, bound=BOUNDS.get(name))
         declare_disturbance_shape(self)
-        self.parameter("dt_internal", 0.0025, "s", "Maximum RK4 sub-step inside one communication step")
+        self.parameter("dt_internal", 0.0025, "s", "Maximum RK4 sub-step inside one communication step", bound=">0")
         for name, unit, text in zip(STATE_NAMES, STATE_UNITS, STATE_TEXT):
             self.parameter(f"{name}0", 0.0, unit, f"Initial {text}")
         self.input("thrust", 0.0, "N", "Collective thrust u, held over the step")
@@ -76,15 +76,9 @@ class QuadrotorPlant(UavComponent):
         self._state = (0.0,) * 12
         self._P = None
 
+    state_attributes = ("_state",)  # the integrator's state; outputs are declared variables
+
     def check_parameters(self) -> None:
-        for name in POSITIVE:
-            value = getattr(self, name)
-            if not (isfinite(value) and value > 0.0):
-                self.fail(f"parameter {name} must be a finite number > 0, got {value!r}")
-        for name in NON_NEGATIVE:
-            value = getattr(self, name)
-            if not (isfinite(value) and value >= 0.0):
-                self.fail(f"parameter {name} must be a finite number >= 0, got {value!r}")
         self.require_finite("I_R", "delta", "h_p", "h_q", "h_r", "h_omega", *(f"{n}0" for n in STATE_NAMES))
         self._check_attitude(self.theta0, "theta0")
 
@@ -94,11 +88,13 @@ class QuadrotorPlant(UavComponent):
         except ValueError as exc:
             self.fail(f"{name}: {exc}")
 
-    def compute_outputs(self) -> None:
+    def derive(self) -> None:
         self._P = PlantParams(
             m=self.m, g=self.g, k_t=self.k_t, k_r=self.k_r, I_R=self.I_R, Ix=self.Ix, Iy=self.Iy, Iz=self.Iz,
             delta=self.delta, disturbance_weights=(self.h_p, self.h_q, self.h_r), disturbance_frequency=self.h_omega,
         )
+
+    def compute_outputs(self) -> None:
         self._state = tuple(float(getattr(self, f"{n}0")) for n in STATE_NAMES)
         self._publish_state()
         self._apply_inputs()

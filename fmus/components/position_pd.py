@@ -5,8 +5,6 @@ Sampled: do_step(t, h) computes thrust and desired angles from the inputs at t; 
 """
 from __future__ import annotations
 
-from math import isfinite
-
 from .base import UavComponent
 from ..core import params
 from ..core.position_pd import position_pd
@@ -31,7 +29,7 @@ class PositionPD(UavComponent):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         vehicle, gains = params.vehicle("paper"), params.gains("paper")
-        self.parameter("m", vehicle["m"], "kg", "Vehicle mass known to the controller")
+        self.parameter("m", vehicle["m"], "kg", "Vehicle mass known to the controller", bound=">0")
         self.parameter("g", vehicle["g"], "m/s2", "Gravitational acceleration")
         self.parameter("k_t", vehicle["k_t"], "N.s/m", "Translational drag coefficient known to the controller")
         for a in "xyz":
@@ -46,8 +44,6 @@ class PositionPD(UavComponent):
         self.output("psi_ref", 0.0, "rad", "Desired yaw angle (= psi_cmd)", depends_on=INPUT_NAMES)
 
     def check_parameters(self) -> None:
-        if not (isfinite(self.m) and self.m > 0.0):
-            self.fail(f"parameter m must be a finite number > 0, got {self.m!r}")
         self.require_finite("g", "k_t", "Kp_x", "Kp_y", "Kp_z", "Kd_x", "Kd_y", "Kd_z")
 
     def compute_outputs(self) -> None:

@@ -24,7 +24,8 @@ class ReferenceTrajectory(UavComponent):
             self.parameter(f"{axis}_initial", 0.0, unit, f"Reference {axis} before any move")
             self.parameter(f"{axis}_move_start", start, "s", f"Time the {axis} move begins")
             self.parameter(f"{axis}_move_size", size, unit, f"Size of the {axis} move (0: no move)")
-            self.parameter(f"{axis}_move_duration", DEFAULT_DURATION, "s", f"Duration of the {axis} move (0: a step)")
+            self.parameter(f"{axis}_move_duration", DEFAULT_DURATION, "s", f"Duration of the {axis} move (0: a step)",
+                           bound=">=0")
         for axis in "xyz":
             self.output(f"{axis}_ref", 0.0, "m", f"Reference {axis} position", depends_on=())
         for axis in "xyz":
@@ -38,17 +39,16 @@ class ReferenceTrajectory(UavComponent):
         for axis in DEFAULT_MOVES:
             names = [f"{axis}_initial", f"{axis}_move_start", f"{axis}_move_size", f"{axis}_move_duration"]
             self.require_finite(*names)
-            duration = getattr(self, f"{axis}_move_duration")
-            if duration < 0.0:
-                self.fail(f"parameter {axis}_move_duration must be >= 0, got {duration!r}")
 
-    def compute_outputs(self) -> None:
+    def derive(self) -> None:
         self._moves = {
             axis: (getattr(self, f"{axis}_initial"), (Move(start=getattr(self, f"{axis}_move_start"),
                                                            size=getattr(self, f"{axis}_move_size"),
                                                            duration=getattr(self, f"{axis}_move_duration")),))
             for axis in DEFAULT_MOVES
         }
+
+    def compute_outputs(self) -> None:
         self._evaluate(self.start_time)
 
     def _evaluate(self, t: float) -> None:

@@ -44,6 +44,17 @@ class LoadedFmu:
 FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 1, 2, 3, 4
 STEP = 0.005  # the components' default communication step (s)
 
+# Per built FMU, inputs that move every output without diverging within 1000 steps of 5 ms
+# (unlisted inputs stay at their start value 0); used by the C-host and state tests.
+EXCITING_INPUTS = {
+    "QuadrotorPlant": {"thrust": 0.62, "tau_p": 1e-6, "tau_q": -2e-6, "tau_r": 5e-7},
+    "PositionPD": {"x_ref": 1.0, "z_ref": 0.5, "vy_ref": 0.1, "az_ref": 0.2, "x": 0.1, "vz": -0.05, "phi": 0.02},
+    "AttitudeCAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "AttitudeNAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "FaultBlock": {"u": 0.3},
+    "ReferenceTrajectory": {},
+}
+
 
 # ------------------------------------------------------------------ kinematics for expectations
 # Written from the definitions (elementary rotations; the Euler-rate map as a matrix), not from

@@ -11,21 +11,12 @@ from pathlib import Path
 import fmpy
 import pytest
 
+from _fmi import EXCITING_INPUTS as INPUTS
 from _fmi import free, instantiate, model_description
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi_host.c"
 STEPS = 1000
 H = 0.005
-# Inputs held over the whole run (unlisted inputs stay at their start value 0): enough to move
-# every output without diverging in 5 s.
-INPUTS = {
-    "QuadrotorPlant": {"thrust": 0.62, "tau_p": 1e-6, "tau_q": -2e-6, "tau_r": 5e-7},
-    "PositionPD": {"x_ref": 1.0, "z_ref": 0.5, "vy_ref": 0.1, "az_ref": 0.2, "x": 0.1, "vz": -0.05, "phi": 0.02},
-    "AttitudeCAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
-    "AttitudeNAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
-    "FaultBlock": {"u": 0.3},
-    "ReferenceTrajectory": {},
-}
 
 
 def _clean_env(**extra) -> dict:

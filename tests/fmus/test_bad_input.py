@@ -56,7 +56,7 @@ def failing_init(load_fmu, path, instance, **start):
     ("QuadrotorPlant", "k_f", 0.0, "parameter k_f must be a finite number > 0, got 0.0"),
     ("QuadrotorPlant", "dt_internal", 0.0, "parameter dt_internal must be a finite number > 0, got 0.0"),
     ("QuadrotorPlant", "delta", math.nan, "delta is not finite: nan"),
-    ("ReferenceTrajectory", "x_move_duration", -1.0, "parameter x_move_duration must be >= 0, got -1.0"),
+    ("ReferenceTrajectory", "x_move_duration", -1.0, "parameter x_move_duration must be a finite number >= 0, got -1.0"),
 ])
 def test_bad_parameter_fails_initialisation_with_a_message(built_fmus, load_fmu, component, variable, value, fragment):
     instance = f"bad_{variable}"

@@ -50,7 +50,8 @@ def _check_model_description(path: Path) -> None:
     cs = md.coSimulation
     assert cs.modelIdentifier == path.stem
     assert cs.canHandleVariableCommunicationStepSize and not cs.needsExecutionTool
-    assert "CPython 3" in md.description
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert "Runtime requirement: CPython >= 3.11" in md.description
 
 
 def test_real_component_fmus_are_valid(built_fmus):
@@ -177,15 +178,30 @@ def test_changed_source_triggers_rebuild(tmp_path, monkeypatch):
     assert build.build_components(comps, tmp_path / "out")[0].status == "built"
 
 
-def test_bundle_contents(toy_fmus):
-    with zipfile.ZipFile(toy_fmus["ToyGain"]) as zf:
-        names = set(zf.namelist())
-    assert "resources/uavcosim_fmu_ToyGain.py" in names
-    assert "resources/uavcosim_fmus/components/base.py" in names
-    assert "resources/uavcosim_fmus/params/vehicle.toml" in names
-    assert "resources/uavcosim_test_toy.py" in names
-    assert "resources/uavcosim_fmus/build.py" not in names
-    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+def test_bundle_contents(toy_fmus, built_fmus):
+    """Each FMU carries only its import closure, under a package named by its build hash, with
+    pythonfmu's runtime inside it; no module name is shared with another FMU."""
+    packages = {}
+    for ident, fmu in {**toy_fmus, **built_fmus}.items():
+        info = build.read_build_info(fmu)
+        pkg = info["package"]
+        assert pkg == f"uavcosim_{ident}_{info['hash'][:12]}"
+        with zipfile.ZipFile(fmu) as zf:
+            names = set(zf.namelist())
+            top = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") > 1}
+            assert top == {pkg}, (ident, top)  # no shared "pythonfmu" or "uavcosim_fmus" folder
+            assert zf.read("resources/slavemodule.txt").decode().strip() == f"{pkg}_entry"
+        assert f"resources/{pkg}/components/base.py" in names and f"resources/{pkg}/_pythonfmu/fmi2slave.py" in names
+        assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or n.endswith("/build.py")]
+        packages[ident] = (pkg, names)
+    toy_pkg, toy = packages["ToyGain"]
+    assert f"resources/{toy_pkg}/uavcosim_test_toy.py" in toy
+    assert f"resources/{toy_pkg}/components/plant.py" not in toy  # not imported by the toy
+    pd_pkg, pd = packages["PositionPD"]
+    assert {f"resources/{pd_pkg}/core/position_pd.py", f"resources/{pd_pkg}/params/vehicle.toml"} <= pd
+    assert not {f"resources/{pd_pkg}/components/attitude.py", f"resources/{pd_pkg}/core/plant.py"} & pd
+    fault_pkg, fault = packages["FaultBlock"]
+    assert not [n for n in fault if f"{fault_pkg}/core/" in n or f"{fault_pkg}/params/" in n]
 
 
 # ------------------------------------------------------------------ FMI behaviour through fmpy
@@ -298,12 +314,12 @@ def test_many_instantiations_and_failures_in_one_process(toy_fmus):
             except Exception:
                 pass
             s.terminate(); s.freeInstance()
-        print(sys.modules["uavcosim_fmus"].__file__)
+        print(sys.modules[{build.read_build_info(toy_fmus['ToyGain'])['package']!r}].__file__)
     """)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "/resources/uavcosim_fmus/__init__.py" in proc.stdout
+    assert f"/resources/{build.read_build_info(toy_fmus['ToyGain'])['package']}/__init__.py" in proc.stdout
 
 
 # ------------------------------------------------------------------ command line
@@ -335,9 +351,9 @@ def test_cmd_build_error_is_a_user_message(tmp_path, monkeypatch):
 def test_interface_document_renders_toy(toy_fmus):
     text = build.render_interfaces(toy_fmus)
     assert "## ToyGain" in text
-    assert "| name | causality | variability | type | unit | start | description |" in text
-    assert "| `gain` | parameter | tunable | Real | 1 | 2.0 | Gain from u to y |" in text
-    assert "| `y` | output | continuous | Real | m/s |  | gain * u (+1 in mode 1) |" in text
+    assert "| name | causality | variability | type | unit | start | range | description |" in text
+    assert "| `gain` | parameter | tunable | Real | 1 | 2.0 |  | Gain from u to y |" in text
+    assert "| `y` | output | continuous | Real | m/s |  |  | gain * u (+1 in mode 1) |" in text
     assert "- `y` <- `u`" in text
     assert build.render_interfaces(toy_fmus) == text  # deterministic
 
@@ -366,6 +382,7 @@ def test_non_numeric_output_fails_the_instance_without_raising():
 def test_real_fmus_instantiate_and_step_from_their_own_bundle(built_fmus):
     """In a fresh interpreter (this one already imported uavcosim_fmus from the source tree),
     every component FMU loads its bundled package, initialises with its defaults and steps."""
+    packages = {ident: build.read_build_info(path)["package"] for ident, path in built_fmus.items()}
     code = textwrap.dedent(f"""
         import sys, fmpy
         from fmpy.fmi2 import FMU2Slave
@@ -377,9 +394,13 @@ def test_real_fmus_instantiate_and_step_from_their_own_bundle(built_fmus):
             for k in range(3):
                 s.doStep(k * 0.005, 0.005)
             s.terminate(); s.freeInstance()
-        print(sys.modules["uavcosim_fmus"].__file__)
+            print(sys.modules[{packages!r}[name]].__file__)
+        print("uavcosim_fmus" in sys.modules, "pythonfmu" in sys.modules)
     """)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
-    assert "/resources/uavcosim_fmus/__init__.py" in proc.stdout
+    lines = proc.stdout.splitlines()
+    for line, (ident, pkg) in zip(lines, packages.items()):
+        assert line.endswith(f"/resources/{pkg}/__init__.py"), (ident, line)
+    assert lines[-1] == "False False"  # nothing was imported under a shared name

@@ -6,6 +6,8 @@ free when nothing changed; identifier -> path.
 
 ``toy_fmus``: the toy components of ``uavcosim_test_toy.py``, built into a session tmp dir.
 
+``modified_pd_fmu``: a modified build of PositionPD (``uavcosim_test_modified_pd.py``).
+
 ``load_fmu``: instantiate an FMU through fmpy with a logger that records every message.
 """
 from __future__ import annotations
@@ -25,7 +27,7 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))  # uavcosim_test_toy (bundled into the toy FMUs), _fmus_paths
 
 from _fmi import LoadedFmu, free, instantiate  # noqa: E402
-from _fmus_paths import REPO, TOY_COMPONENTS  # noqa: E402
+from _fmus_paths import MODIFIED_PD, REPO, TOY_COMPONENTS  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -45,6 +47,15 @@ def toy_fmus(tmp_path_factory) -> dict[str, Path]:
 
     out = tmp_path_factory.mktemp("toy_fmus")
     return {r.identifier: r.path for r in build_components(TOY_COMPONENTS, out)}
+
+
+@pytest.fixture(scope="session")
+def modified_pd_fmu(tmp_path_factory) -> Path:
+    """A modified build of PositionPD (uavcosim_test_modified_pd.py), same model identifier."""
+    from uavcosim_fmus.build import build_components
+
+    (result,) = build_components(MODIFIED_PD, tmp_path_factory.mktemp("modified_pd"))
+    return result.path
 
 
 @pytest.fixture

@@ -156,3 +156,59 @@ def test_reset_after_a_discarded_step_gives_a_fresh_instance(built_fmus, load_fm
         fmu.slave.doStep(k * STEP, STEP)
         fresh.slave.doStep(k * STEP, STEP)
         assert fmu.get(*names) == fresh.get(*names)
+
+
+def test_fault_block_event_count_out_of_range_fails_initialisation(built_fmus, load_fmu):
+    fmu = load_fmu(built_fmus["FaultBlock"], "bad_events")
+    set_integers(fmu, n_events=5)
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    check_message(fmu, "FaultBlock", "bad_events", "initialisation", "parameter n_events must be in 0..4, got 5")
+
+
+# Parameters whose physical bound the model description declares (min; max for Integers), so
+# that an importer can check start values before instantiating anything.
+DECLARED_BOUNDS = {
+    "QuadrotorPlant": {**dict.fromkeys(("m", "Ix", "Iy", "Iz", "k_f", "l", "d", "dt_internal"), "> 0"),
+                       **dict.fromkeys(("g", "k_t", "k_r"), ">= 0")},
+    "PositionPD": {"m": "> 0"},
+    "AttitudeCAS": {"Ix": "> 0", "Iy": "> 0", "Iz": "> 0", "divergence_limit": "> 0", "alpha_discretisation": "0..1"},
+    "AttitudeNAS": {"Ix": "> 0", "Iy": "> 0", "Iz": "> 0", "divergence_limit": "> 0", "alpha_discretisation": "0..1"},
+    "ReferenceTrajectory": {f"{a}_move_duration": ">= 0" for a in ("x", "y", "z", "psi")},
+    "FaultBlock": {"n_events": "0..4"},
+}
+
+
+def _declared(v) -> str | None:
+    if v.min is None and v.max is None:
+        return None
+    if v.max is not None:
+        return f"{v.min}..{v.max}"
+    return "> 0" if float(v.min) == math.nextafter(0.0, 1.0) else f">= {float(v.min):g}"
+
+
+def test_physical_bounds_are_in_the_model_description(built_fmus):
+    assert set(DECLARED_BOUNDS) == set(built_fmus)
+    for ident, path in built_fmus.items():
+        declared = {v.name: _declared(v) for v in model_description(path).modelVariables if _declared(v)}
+        assert declared == DECLARED_BOUNDS[ident], ident
+
+
+def test_a_controller_that_runs_away_discards_the_step_naming_quantity_and_step(built_fmus, load_fmu):
+    """CAS, alpha = 300 at h = 7 ms: alpha h > 2, so its forward-Euler reference model alone grows
+    by |1 - alpha h| = 1.1 per step, even in open loop (to 1e144 before this guard). NAS has no
+    such model; its guard is the same code (base of both), seen in closed loop by the e2e test."""
+    component = "AttitudeCAS"
+    fmu = load_fmu(built_fmus[component], "runaway", alpha=300.0, phi_ref=0.05, p=0.01)
+    fmu.slave.exitInitializationMode()
+    h = 0.007
+    with pytest.raises(FMICallException) as err:
+        for i in range(5000):
+            fmu.slave.doStep(i * h, h)
+    assert err.value.status == FMI_DISCARD
+    text = check_message(fmu, component, "runaway", f"t={i * h:g}", f"with step size h = {h!r} s")
+    assert text.split(": ", 1)[1].split(" = ")[0] in (
+        "tau_p", "tau_q", "tau_r", "p_ref", "q_ref", "r_ref", "I_R_hat", "k_r_hat", "delta_hat",
+        "p_model", "q_model", "r_model"), text
+    assert "divergence_limit 1e+06" in text
+    assert i < 2000  # caught long before the numbers overflow

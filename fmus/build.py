@@ -36,7 +36,6 @@ import argparse
 import hashlib
 import importlib.util
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -48,7 +47,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Optional
 
-from uavcosim_fmus import bundle, native
+from uavcosim_fmus import bundle, fmu_docs, native
 
 #: model identifier -> "module:Class" of every FMU this project ships.
 COMPONENTS: dict[str, str] = {
@@ -94,7 +93,7 @@ class BuildResult:
 
 # ---------------------------------------------------------------------------- sources and hashing
 # Files the build itself depends on (not bundled): a change to any of them rebuilds every FMU.
-BUILD_TOOLS = ("build.py", "bundle.py", "native.py", "loader/uavcosim_loader.c")
+BUILD_TOOLS = ("build.py", "bundle.py", "native.py", "fmu_docs.py", "loader/uavcosim_loader.c")
 
 
 def _pythonfmu_version() -> str:
@@ -266,6 +265,8 @@ def _run_jobs(jobs: list[dict], out_dir: Path) -> list[BuildResult]:
                 libpython=native.recorded_libpython(),
                 built=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
             problems = check_fmu(tmp_fmu)
+            if not problems:
+                problems = _add_documentation(tmp_fmu, ident)
             if problems:
                 results.append(BuildResult(ident, job["class_path"], target, "failed", r["seconds"],
                                            f"{ident}: the built model description has problems:\n  "
@@ -298,6 +299,23 @@ def _seal(fmu: Path, ident: str, loader: Path, info: dict) -> None:
         dst.writestr("sources/BUILD.txt", native.sources_readme(ident))
         dst.writestr(BUILD_INFO, json.dumps(info, indent=1))
     os.replace(tmp, fmu)
+
+
+def _add_documentation(fmu: Path, ident: str) -> list[str]:
+    """documentation/index.html and the plot of a reference run of the (sealed) FMU; a failing
+    reference run is a build problem."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu))
+    png = fmu.with_name(f"{ident}_reference_run.png")
+    try:
+        run = fmu_docs.reference_plot(fmu, ident, md, png)
+    except Exception as exc:  # noqa: BLE001 -- reported as a build failure with the cause
+        return [f"the reference run for documentation/index.html failed: {type(exc).__name__}: {exc}"]
+    with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as zf:
+        zf.write(png, "documentation/reference_run.png")
+        zf.writestr("documentation/index.html", fmu_docs.index_html(ident, md, run, "reference_run.png"))
+    return []
 
 
 def check_fmu(fmu: Path) -> list[str]:
@@ -399,46 +417,24 @@ def render_interfaces(fmus: dict[str, Path]) -> str:
     parts = [DOC_HEADER]
     for ident, path in fmus.items():
         md = read_model_description(str(path))
-        description = (md.description or "").split(" Runtime requirement:")[0].strip()
-        de = md.defaultExperiment
-        cs = md.coSimulation
-        parts.append(f"## {ident}\n\n{description}\n\n")
-        parts.append(f"Default step {de.stepSize} s (start {de.startTime}, stop {de.stopTime}); "
-                     f"variable communication step: {str(cs.canHandleVariableCommunicationStepSize).lower()}.\n\n")
-        parts.append("| name | causality | variability | type | unit | start | range | description |\n")
-        parts.append("|---|---|---|---|---|---|---|---|\n")
-        for v in md.modelVariables:
-            cells = [f"`{v.name}`", v.causality, v.variability, v.type, v.unit or "",
-                     "" if v.start is None else str(v.start), _range_text(v), v.description or ""]
+        description, experiment = fmu_docs.summary(md)
+        parts.append(f"## {ident}\n\n{description}\n\n{experiment}\n\n")
+        parts.append("| " + " | ".join(fmu_docs.COLUMNS) + " |\n")
+        parts.append("|" + "---|" * len(fmu_docs.COLUMNS) + "\n")
+        for row in fmu_docs.variable_rows(md):
+            cells = [f"`{row[0]}`"] + row[1:]
             parts.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |\n")
-        groups: dict[str, list[str]] = {}  # inputs -> outputs depending on exactly those
-        for u in md.outputs:
-            if u.dependencies is None:
-                key = "all inputs"
-            elif u.dependencies:
-                key = ", ".join(f"`{d.name}`" for d in u.dependencies)
-            else:
-                continue
-            groups.setdefault(key, []).append(f"`{u.variable.name}`")
+        groups = fmu_docs.feedthrough(md)
         parts.append("\nOutputs with direct feedthrough (after `doStep(t_k, h)` a function of these "
                      "inputs at t_k):")
         if groups:
-            parts.append("\n\n" + "".join(f"- {', '.join(outs)} <- {ins}\n" for ins, outs in groups.items()) + "\n")
+            parts.append("\n\n" + "".join(
+                f"- {', '.join(f'`{o}`' for o in outs)} <- "
+                f"{ins if ins == 'all inputs' else ', '.join(f'`{i}`' for i in ins.split(', '))}\n"
+                for ins, outs in groups.items()) + "\n")
         else:
             parts.append(" none.\n\n")
     return "".join(parts).rstrip("\n") + "\n"
-
-
-def _range_text(v) -> str:
-    """A variable's min/max as the interface tables show it."""
-    low, high = v.min, v.max
-    if low is None and high is None:
-        return ""
-    if high is None:
-        return "> 0" if float(low) == math.nextafter(0.0, 1.0) else f">= {low}"
-    if low is None:
-        return f"<= {high}"
-    return f"{low}..{high}"
 
 
 def write_docs(path, fmus: Optional[dict[str, Path]] = None, out_dir=DEFAULT_OUT) -> Path:

@@ -95,3 +95,35 @@ def test_loader_source_and_both_binaries_are_in_the_fmu(built_fmus):
         names = set(zipfile.ZipFile(fmu).namelist())
         assert {f"binaries/linux64/{ident}.so", "binaries/linux64/pythonfmu-export.so",
                 "sources/uavcosim_loader.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names, ident
+
+
+def test_the_binary_rebuilt_from_the_fmus_own_sources_runs(built_fmus, c_host, tmp_path):
+    """sources/ is enough to rebuild the loader (as sources/BUILD.txt says), and the result runs."""
+    from uavcosim_fmus import native
+
+    fmu = built_fmus["FaultBlock"]
+    unzipped = tmp_path / "fmu"
+    zipfile.ZipFile(fmu).extractall(unzipped)
+    binary = unzipped / "binaries" / "linux64" / "FaultBlock.so"
+    binary.unlink()
+    proc = subprocess.run([native.compiler(), *native.CFLAGS, "-I.", "uavcosim_loader.c", "-o", str(binary),
+                           *native.LIBS], cwd=unzipped / "sources", capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    md = model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    proc = subprocess.run([str(c_host), str(binary), md.guid, (unzipped / "resources").as_uri(), repr(H), "10",
+                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60, env=_clean_env())
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["instance", "0:", "0.25", "instance", "1:", "0.25"]
+
+
+def test_each_fmu_documents_its_interface_with_a_reference_plot(built_fmus):
+    for ident, fmu in built_fmus.items():
+        with zipfile.ZipFile(fmu) as zf:
+            page = zf.read("documentation/index.html").decode()
+            png = zf.read("documentation/reference_run.png")
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000, ident
+        assert f"<h1>{ident}</h1>" in page and '<img src="reference_run.png"' in page
+        for v in model_description(fmu).modelVariables:
+            assert f"<td><code>{v.name}</code></td>" in page, (ident, v.name)
+        assert "Runtime requirement:</b> CPython &gt;= 3.11" in page

@@ -446,6 +446,11 @@ class UavComponent(Fmi2Slave):
         at = "initialisation" if time is None else f"t={time:g}"
         return f"{type(self).__name__} instance {self.instance_name!r} at {at}"
 
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: Optional[str] = None, debug=None) -> None:
+        # pythonfmu's wrapper hands the text to the FMI logger as its printf format: a '%' in it
+        # (an instance name, a value) would read arguments that are not there.
+        super().log(msg.replace("%", "%%"), status, category)
+
     def _log_error(self, message: str) -> None:
         self.log(message, Fmi2Status.error)
 

@@ -212,3 +212,11 @@ def test_a_controller_that_runs_away_discards_the_step_naming_quantity_and_step(
         "p_model", "q_model", "r_model"), text
     assert "divergence_limit 1e+06" in text
     assert i < 2000  # caught long before the numbers overflow
+
+
+def test_a_percent_sign_in_a_message_is_a_literal_for_the_printf_style_logger(built_fmus, load_fmu):
+    """FMI loggers take the message as a printf format: '%s' in an instance name must neither
+    crash the process (it did) nor disappear; formatted, the message reads as written."""
+    fmu = failing_init(load_fmu, built_fmus["PositionPD"], "pd%s%d", m=0.0)
+    ours = [m for m in errors(fmu) if m[2] == "logStatusError"][0]
+    assert ours[3] % () == "PositionPD instance 'pd%s%d' at initialisation: parameter m must be a finite number > 0, got 0.0"

@@ -1,27 +1,32 @@
 """Build the component FMUs with pythonfmu (the only place that drives pythonfmu's builder).
 
-Each FMU ``<Identifier>.fmu`` contains, under ``resources/``:
+Each FMU ``<Identifier>.fmu`` contains:
 
-* ``uavcosim_fmu_<Identifier>.py`` -- a generated two-line shim importing the component class
-  (pythonfmu builds from a script; the name is unique to this project because all pythonfmu FMUs
-  in one process share ``sys.modules``);
-* ``uavcosim_fmus/`` -- a copy of this package (``*.py`` and ``params/*.toml``; not this file,
-  no caches), so the class imports ``uavcosim_fmus.core...`` normally inside the FMU;
-* ``pythonfmu/`` (added by pythonfmu) and ``uavcosim_build.json`` (our cache key).
+* ``resources/<package>/`` -- only the modules the component's class imports (``bundle.py``),
+  under a package name unique to this FMU and build, ``uavcosim_<Identifier>_<hash12>``, with
+  pythonfmu's run-time modules inside it (``<package>._pythonfmu``) and ``params/*.toml`` if
+  needed; ``resources/<package>_entry.py``, a generated shim exposing the class to pythonfmu
+  (all pythonfmu FMUs in one process share ``sys.modules``, so no name is shared);
+* ``binaries/linux64/<Identifier>.so`` -- our C loader (``native.py``, ``loader/``), which finds a
+  CPython >= 3.11 and forwards to pythonfmu's library, ``binaries/linux64/pythonfmu-export.so``;
+  ``binaries/win64/<Identifier>.dll`` is pythonfmu's own;
+* ``sources/`` -- the loader's C source, the FMI headers and BUILD.txt;
+* ``documentation/index.html`` -- the interface and a plot of a reference run (``fmu_docs.py``);
+* ``resources/uavcosim_build.json`` -- our cache key and build facts.
 
-The model description is produced by :meth:`UavComponent.to_xml` (units, descriptions,
+The model description is produced by :meth:`UavComponent.to_xml` (units, descriptions, min/max,
 ``ModelStructure`` with dependencies, ``DefaultExperiment``, CoSimulation flags); every built FMU
 is then checked with ``fmpy.validation.validate_fmu`` and only installed (atomically) if clean.
 
-CoSimulation flags: ``needsExecutionTool="false"``: the FMU talks to no external tool; it needs a
-CPython interpreter in the importing process (its binary resolves the Python C API from the host),
-which the model ``description`` states -- FMI has no flag for "needs a runtime in-process".
-``canHandleVariableCommunicationStepSize="true"`` (components take ``h`` per step),
-``canBeInstantiatedOnlyOncePerProcess="false"`` (instances share no state; tested),
-``canGetAndSetFMUstate="false"`` (pythonfmu's JSON state does not cover our non-variable state).
+CoSimulation flags: ``needsExecutionTool="false"``: the FMU talks to no external tool; it needs
+CPython >= 3.11, which the model ``description`` states with how it is found (FMI has no flag for
+"needs a runtime"). ``canHandleVariableCommunicationStepSize="true"`` (components take ``h`` per
+step), ``canBeInstantiatedOnlyOncePerProcess="false"`` (instances share no state; tested),
+``canGetAndSetFMUstate`` and ``canSerializeFMUstate="true"`` (the base captures all state).
 
-Caching: the cache key hashes every bundled source file, this file, the pythonfmu version, the
-Python version and the class path; a build whose FMU carries the same key is skipped.
+Caching: the cache key hashes every bundled file, the build tools (this file, bundle.py,
+native.py, fmu_docs.py, the loader's source), the pythonfmu version, the Python version and the
+class path; a build whose FMU carries the same key is skipped.
 
 Builds run in a fresh Python subprocess so that a long-lived caller (a test session) always builds
 from the current sources and its ``sys.modules``/``sys.path`` are not touched by pythonfmu.

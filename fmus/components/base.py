@@ -59,7 +59,12 @@ What this base therefore does
 * A NaN or infinite value set through ``fmi2SetReal`` is remembered by ``set_real``; the next
   ``do_step`` (or ``exit_initialization_mode``) fails naming the variable and its value, so
   components do not check their inputs themselves on the hot path.
-* Importers must instantiate with ``loggingOn=True`` to see any message.
+* Importers must instantiate with ``loggingOn=True`` to see any message. The wrapper passes each
+  message to the FMI logger as its printf format, so ``log`` escapes ``%``.
+* Parameters declared with ``bound=`` / ``allowed=`` carry ``min``/``max`` in the model
+  description and are checked generically at initialisation.
+* FMU state (``_get_fmu_state`` & co.): every variable, the component's ``state_attributes`` and
+  the base's flags, serialised as JSON; ``derive()`` rebuilds what follows from parameters.
 
 The hot path (``do_step``, ``get_real``/``set_real``) does no reflection and no logging.
 """

@@ -53,7 +53,7 @@ class AttitudeController(UavComponent):
         for name, unit, text in ESTIMATES:
             self.parameter(f"{name}_hat0", 0.0, unit, f"Initial estimate of the {text}")
         self.parameter("divergence_limit", DIVERGENCE_LIMIT, "1",
-                       "A step fails (fmi2Discard) when a torque, desired rate, estimate or model rate "
+                       "A step fails (fmi2Discard) when a torque, estimate or (CAS) reference-model rate "
                        "exceeds this magnitude in SI units, or is not finite", tunable=True, bound=">0")
         for name, unit, text in INPUTS:
             self.input(name, 0.0, unit, text)
@@ -67,9 +67,9 @@ class AttitudeController(UavComponent):
             self.output(f"{name}_eff", 0.0, unit, f"Effective estimate of the {text} ({self.effective_text})", depends_on=INPUT_NAMES)
         self._estimates = (0.0, 0.0, 0.0)
         self._last_step = self.default_step
+        self._model: tuple[float, ...] = ()  # CAS's reference model rates; NAS has none
 
     state_attributes = ("_estimates", "_last_step")
-    _extra_names: tuple[str, ...] = ()
 
     def check_parameters(self) -> None:
         self.require_finite("K_eta", "alpha", "h_p", "h_q", "h_r", "h_omega",
@@ -86,16 +86,14 @@ class AttitudeController(UavComponent):
         self._advance(h, rates)
         # A sampled adaptive loop that is unstable at this step grows without bound (CAS with
         # alpha = 300 at 7 ms reached 1e144): fail the step once anything leaves the limit.
-        # One max() over the tuple: NaN and inf fail the comparison too.
-        watched = (self.tau_p, self.tau_q, self.tau_r, self.p_ref, self.q_ref, self.r_ref) + self._estimates + self._extra_state()
+        # The desired rates need no watch: they follow from the plant's angles, which the plant
+        # guards. One max() over the tuple: NaN and inf fail the comparison too.
+        watched = (self.tau_p, self.tau_q, self.tau_r, *self._estimates, *self._model)
         if not max(map(abs, watched)) <= self.divergence_limit:
             self._report_divergence(t, h, watched)
 
-    def _extra_state(self) -> tuple:
-        return ()
-
     def _report_divergence(self, t: float, h: float, watched: tuple) -> None:
-        names = ("tau_p", "tau_q", "tau_r", "p_ref", "q_ref", "r_ref", "I_R_hat", "k_r_hat", "delta_hat") + self._extra_names
+        names = ("tau_p", "tau_q", "tau_r", "I_R_hat", "k_r_hat", "delta_hat", "p_model", "q_model", "r_model")
         name, value = next((n, v) for n, v in zip(names, watched) if not abs(v) <= self.divergence_limit)
         self.fail(f"{name} = {value!r} after the step from t = {t!r} s with step size h = {h!r} s "
                   f"(beyond divergence_limit {self.divergence_limit:g}, or not finite): the {self.scheme.upper()} "
@@ -137,13 +135,9 @@ class AttitudeCAS(AttitudeController):
     )
 
     state_attributes = AttitudeController.state_attributes + ("_model",)
-    _extra_names = ("p_model", "q_model", "r_model")
 
     def _reset_scheme_state(self) -> None:
         self._model = (self.p, self.q, self.r)  # reference model starts at the measured rates (nu~ = 0)
-
-    def _extra_state(self) -> tuple:
-        return self._model
 
     def _scheme_control(self, nu2, nu2d, est, h, alpha):
         inertia = self.inertia

@@ -208,7 +208,7 @@ def test_a_controller_that_runs_away_discards_the_step_naming_quantity_and_step(
     assert err.value.status == FMI_DISCARD
     text = check_message(fmu, component, "runaway", f"t={i * h:g}", f"with step size h = {h!r} s")
     assert text.split(": ", 1)[1].split(" = ")[0] in (
-        "tau_p", "tau_q", "tau_r", "p_ref", "q_ref", "r_ref", "I_R_hat", "k_r_hat", "delta_hat",
+        "tau_p", "tau_q", "tau_r", "I_R_hat", "k_r_hat", "delta_hat",
         "p_model", "q_model", "r_model"), text
     assert "divergence_limit 1e+06" in text
     assert i < 2000  # caught long before the numbers overflow

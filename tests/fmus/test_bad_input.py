@@ -220,3 +220,22 @@ def test_a_percent_sign_in_a_message_is_a_literal_for_the_printf_style_logger(bu
     fmu = failing_init(load_fmu, built_fmus["PositionPD"], "pd%s%d", m=0.0)
     ours = [m for m in errors(fmu) if m[2] == "logStatusError"][0]
     assert ours[3] % () == "PositionPD instance 'pd%s%d' at initialisation: parameter m must be a finite number > 0, got 0.0"
+
+
+BAD_PARAMETER = {"PositionPD": ("m", 0.0), "AttitudeNAS": ("Ix", 0.0), "QuadrotorPlant": ("m", 0.0),
+                 "ReferenceTrajectory": ("x_move_duration", -1.0), "AttitudeCAS": ("Iz", -1.0)}
+
+
+@pytest.mark.parametrize("order", [list(BAD_PARAMETER), list(reversed(BAD_PARAMETER))])
+def test_each_instance_gets_its_own_messages_whatever_the_load_order(built_fmus, load_fmu, order):
+    """Several FMUs alive in one process, each with its own logger callback: each failure is
+    reported to the failing instance's logger only."""
+    loaded = {ident: load_fmu(built_fmus[ident], f"{ident}_1", **{BAD_PARAMETER[ident][0]: BAD_PARAMETER[ident][1]})
+              for ident in order}
+    for ident in reversed(order):
+        with pytest.raises(FMICallException):
+            loaded[ident].slave.exitInitializationMode()
+    for ident, fmu in loaded.items():
+        name = BAD_PARAMETER[ident][0]
+        assert {m[0] for m in fmu.messages} == {f"{ident}_1"}, fmu.messages
+        check_message(fmu, ident, f"{ident}_1", "initialisation", f"parameter {name} must be")

@@ -22,8 +22,9 @@ INPUTS = (
     ("Omega", "rad/s", "Relative rotor speed (Eq 4)"),
 )
 INPUT_NAMES = tuple(n for n, _, _ in INPUTS)
-# Magnitude (SI units) beyond which a controller quantity counts as run away; physical values
-# are below 1e2 (rates) and 1e-2 (torques, estimates), so this only catches divergence.
+# Magnitude (SI units) beyond which a controller quantity counts as run away. The largest we
+# recorded in flying runs is 43 (NAS's raw delta_hat under multiple faults), so this only
+# catches divergence.
 DIVERGENCE_LIMIT = 1e6
 ESTIMATES = (("I_R", "kg.m2", "propeller inertia I_R"), ("k_r", "N.m.s", "rotational drag k_r"), ("delta", "rad/s2", "disturbance amplitude delta"))
 

@@ -20,6 +20,7 @@
  * Per instance, the host's callbacks are kept and pythonfmu gets a logger of ours: it formats the
  * message (FMI loggers take printf-style arguments) and hands it to the host's logger with that
  * host environment, '%' escaped, so every instance's messages reach its own importer callback.
+ * When it loaded libpython itself, the first instance with logging on is told which (fmi2OK).
  *
  * Build: cc -shared -fPIC -O2 -I<FMI 2.0 headers> [-DUAVCOSIM_RECORDED_LIBPYTHON='"path"']
  *        uavcosim_loader.c -o <modelIdentifier>.so -ldl -lpthread
@@ -59,6 +60,8 @@ static struct {
 static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
 static int g_loaded = 0;          /* W is filled */
 static char g_problem[4096] = ""; /* why loading failed (kept: every later instantiate reports it) */
+static char g_origin[1200] = "";  /* which libpython this loader loaded (empty in a Python host) */
+static int g_origin_told = 0;     /* logged once per process, to the first instance with logging on */
 
 typedef struct {
     fmi2Component inner;                     /* pythonfmu's instance */
@@ -80,8 +83,8 @@ static void append(char *buf, size_t size, const char *fmt, ...) {
 /* "3.11.7 (main, ...)" -> 0 if at least 3.MIN_MINOR; otherwise a reason in `why`. */
 static int check_version(void *lib, const char *what, char *why, size_t size) {
     const char *(*get_version)(void) = (const char *(*)(void))dlsym(lib, "Py_GetVersion");
-    int major = 0, minor = 0;
-    if (get_version == NULL || sscanf(get_version(), "%d.%d", &major, &minor) != 2) {
+    int major = 0, minor = 0, micro = 0;
+    if (get_version == NULL || sscanf(get_version(), "%d.%d.%d", &major, &minor, &micro) < 2) {
         snprintf(why, size, "%s: not a CPython library (no Py_GetVersion)", what);
         return -1;
     }
@@ -89,6 +92,7 @@ static int check_version(void *lib, const char *what, char *why, size_t size) {
         snprintf(why, size, "%s is CPython %d.%d, but this FMU needs CPython >= 3.%d", what, major, minor, MIN_MINOR);
         return -1;
     }
+    snprintf(why, size, "CPython %d.%d.%d", major, minor, micro);
     return 0;
 }
 
@@ -97,14 +101,15 @@ static int try_library(const char *name, const char *origin) {
     char why[1024];
     void *lib = dlopen(name, RTLD_NOW | RTLD_GLOBAL);
     if (lib == NULL) {
-        append(g_problem, sizeof g_problem, "\n  %s %s: %s", origin, name, dlerror());
+        append(g_problem, sizeof g_problem, "\n  %s: %s", origin, dlerror());
         return -1;
     }
     if (check_version(lib, name, why, sizeof why) != 0) {
-        append(g_problem, sizeof g_problem, "\n  %s %s", origin, why);
+        append(g_problem, sizeof g_problem, "\n  %s: %s", origin, why);
         dlclose(lib);
         return -1;
     }
+    snprintf(g_origin, sizeof g_origin, "loaded %s from %s (%s)", why, name, origin);
     return 0;
 }
 
@@ -121,12 +126,12 @@ static int find_python(void) {
     snprintf(g_problem, sizeof g_problem, "no CPython >= 3.%d shared library found. Tried:", MIN_MINOR);
     const char *env = getenv("UAVCOSIM_PYTHON_LIBRARY");
     if (env != NULL && env[0] != '\0') {
-        if (try_library(env, "$UAVCOSIM_PYTHON_LIBRARY =") == 0) return 0;
+        if (try_library(env, "$UAVCOSIM_PYTHON_LIBRARY") == 0) return 0;
         append(g_problem, sizeof g_problem, "\nFix or unset UAVCOSIM_PYTHON_LIBRARY (it names the libpython to use).");
         return -1;
     }
     append(g_problem, sizeof g_problem, "\n  $UAVCOSIM_PYTHON_LIBRARY: not set");
-    if (UAVCOSIM_RECORDED_LIBPYTHON[0] != '\0' && try_library(UAVCOSIM_RECORDED_LIBPYTHON, "recorded at build:") == 0)
+    if (UAVCOSIM_RECORDED_LIBPYTHON[0] != '\0' && try_library(UAVCOSIM_RECORDED_LIBPYTHON, "recorded at build") == 0)
         return 0;
     for (const char **s = sonames; *s != NULL; s++)
         if (try_library(*s, "soname") == 0) return 0;
@@ -166,7 +171,10 @@ static int load_wrapper(void) {
 static int ensure_loaded(void) {
     pthread_mutex_lock(&g_lock);
     if (!g_loaded && g_problem[0] == '\0') {
-        if (find_python() == 0 && load_wrapper() == 0) g_loaded = 1;
+        if (find_python() == 0 && load_wrapper() == 0) {
+            g_loaded = 1;
+            g_problem[0] = '\0'; /* candidates tried before the one that worked */
+        }
     }
     int ok = g_loaded;
     pthread_mutex_unlock(&g_lock);
@@ -213,6 +221,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               "logStatusError", escaped);
         }
         return NULL;
+    }
+    pthread_mutex_lock(&g_lock);
+    int tell = g_origin[0] != '\0' && !g_origin_told && loggingOn && functions->logger != NULL;
+    if (tell) g_origin_told = 1;
+    pthread_mutex_unlock(&g_lock);
+    if (tell) {
+        char escaped[2500];
+        escape_percent(g_origin, escaped, sizeof escaped);
+        functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2OK, "logAll", escaped);
     }
     Instance *self = (Instance *)calloc(1, sizeof *self);
     if (self == NULL) return NULL;

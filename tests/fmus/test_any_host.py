@@ -5,16 +5,19 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import fmpy
 import pytest
 
+from uavcosim_fmus import build
 from _fmi import EXCITING_INPUTS as INPUTS
 from _fmi import free, instantiate, model_description
 
 HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi_host.c"
+SYSTEM_LIBPYTHON = f"libpython3.{sys.version_info.minor}.so.1.0"  # Debian's package libpython3.11 (installed here)
 STEPS = 1000
 H = 0.005
 
@@ -67,12 +70,26 @@ def test_c_host_without_python_runs_every_fmu_like_fmpy(built_fmus, c_host):
     for ident, fmu in built_fmus.items():
         proc, outputs = _run_host(c_host, fmu, INPUTS[ident])
         assert proc.returncode == 0, f"{ident}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        recorded = build.read_build_info(fmu)["libpython"]
+        assert f"LOG c_host_0 0 logAll: loaded CPython 3.{sys.version_info.minor}." in proc.stderr
+        assert f"from {recorded} (recorded at build)" in proc.stderr, proc.stderr
         lines = proc.stdout.splitlines()
         assert len(lines) == 2, proc.stdout
         expected = _fmpy_outputs(fmu, INPUTS[ident], outputs)
         for line in lines:
             got = [float(x) for x in line.split(":")[1].split()]
             assert got == expected, f"{ident}: C host {got} != fmpy {expected}"
+
+
+def test_a_libpython_named_by_the_variable_is_used(built_fmus, c_host):
+    """The system's libpython by soname (Debian's /usr/lib/python3.11 standard library, not the
+    build interpreter's) runs the FMU to the same numbers."""
+    fmu = built_fmus["PositionPD"]
+    proc, outputs = _run_host(c_host, fmu, INPUTS["PositionPD"], env=_clean_env(UAVCOSIM_PYTHON_LIBRARY=SYSTEM_LIBPYTHON))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"from {SYSTEM_LIBPYTHON} ($UAVCOSIM_PYTHON_LIBRARY)" in proc.stderr
+    expected = _fmpy_outputs(fmu, INPUTS["PositionPD"], outputs)
+    assert [float(x) for x in proc.stdout.splitlines()[0].split(":")[1].split()] == expected
 
 
 def test_no_python_library_gives_null_and_says_what_to_set(built_fmus, c_host):

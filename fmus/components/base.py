@@ -527,7 +527,7 @@ class UavComponent(Fmi2Slave):
     def _get_fmu_state(self) -> dict:
         d = self.__dict__
         return {
-            "format": self.STATE_FORMAT, "class": type(self).__name__,
+            "format": self.STATE_FORMAT, "class": type(self).__name__, "build": self._build_name(),
             "variables": {v.name: d[v.name] for v in self._decls},
             "private": {a: d.get(a) for a in self.state_attributes},
             "base": {"initialized": self._initialized, "failure": self._failure,
@@ -545,8 +545,9 @@ class UavComponent(Fmi2Slave):
         if not isinstance(state, dict) or state.get("format") != self.STATE_FORMAT:
             raise ValueError(state.get("invalid") if isinstance(state, dict) and "invalid" in state
                              else f"not a state of format {self.STATE_FORMAT} written by this FMU")
-        if state.get("class") != type(self).__name__:
-            raise ValueError(f"it was saved by {state.get('class')!r}")
+        if state.get("class") != type(self).__name__ or state.get("build") != self._build_name():
+            raise ValueError(f"it was saved by {state.get('class')!r} of build {state.get('build')!r}, "
+                             f"this is {type(self).__name__!r} of build {self._build_name()!r}")
         names = [v.name for v in self._decls]
         if sorted(state["variables"]) != sorted(names) or sorted(state["private"]) != sorted(self.state_attributes):
             raise ValueError("its variables differ from this FMU's")
@@ -560,6 +561,11 @@ class UavComponent(Fmi2Slave):
         self._set_settable()
         if self._initialized:
             self.derive()
+
+    @classmethod
+    def _build_name(cls) -> str:
+        """The package this class was imported from: inside an FMU, unique to that build."""
+        return cls.__module__.split(".")[0]
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict) -> bytes:

@@ -82,3 +82,21 @@ def test_a_corrupt_serialised_state_is_refused_with_a_message(built_fmus):
         assert "cannot restore the FMU state: the serialised state is not valid" in inst.text(FMI_ERROR)
     finally:
         free(inst)
+
+
+def test_a_state_of_another_build_is_refused(built_fmus, modified_pd_fmu):
+    """Same class name and variables, different code: restoring could not be bit-identical."""
+    a = instantiate(built_fmus["PositionPD"], "original")
+    b = instantiate(modified_pd_fmu, "modified")
+    try:
+        saved = a.slave.getFMUstate()
+        state = b.slave.deSerializeFMUstate(a.slave.serializeFMUstate(saved))
+        a.slave.freeFMUstate(saved)
+        with pytest.raises(FMICallException):
+            b.slave.setFMUstate(state)
+        b.slave.freeFMUstate(state)
+        text = b.text(FMI_ERROR)
+        assert "cannot restore the FMU state: it was saved by 'PositionPD' of build 'uavcosim_PositionPD_" in text
+    finally:
+        free(a)
+        free(b)

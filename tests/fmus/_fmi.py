@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# Import pythonfmu from the environment before any FMU is loaded: pythonfmu's C++ wrapper puts the
-# FMU's resources/ first on sys.path and imports "pythonfmu", so without this the session would
-# keep the copy bundled in the first FMU loaded (it has no build binaries; later in-process builds
-# of other tests would then produce FMUs without binaries).
+# Import pythonfmu from the environment before any FMU is loaded: plain pythonfmu FMUs (the
+# orchestrator's test fixtures) bundle "pythonfmu" under that name, and the session would keep the
+# first one loaded (without build binaries; later in-process builds would lack them). Our FMUs
+# carry it inside their own package.
 import pythonfmu  # noqa: F401,E402
 
 

@@ -18,8 +18,9 @@ from pathlib import Path
 
 import pytest
 
-# The installed pythonfmu must be in sys.modules before any FMU loads: a pythonfmu FMU loaded
-# first puts its own bundled copy there (without the builder's binaries).
+# The installed pythonfmu must be in sys.modules before any plain pythonfmu FMU loads (e.g. the
+# orchestrator's test fixtures): those bundle it under that name, without the builder's binaries.
+# Ours carry it inside their own package.
 import pythonfmu  # noqa: E402,F401
 
 HERE = Path(__file__).resolve().parent

@@ -108,12 +108,9 @@ class Instance:
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-
-            addLoggerProxy(ctypes.byref(callbacks))
-        except Exception:  # pragma: no cover - proxy only formats variadic messages
-            pass
+        # No fmpy.logging.addLoggerProxy: it keeps ONE process-wide target, so every FMU's messages
+        # would reach the last instance's logger (and crash once that instance is freed). The cost:
+        # printf arguments of a C FMU's message are not substituted (the format text is kept).
         self._callbacks = callbacks
         self._logger = logger
         self.t = math.nan

@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# Import pythonfmu from the environment before any FMU is loaded: pythonfmu's C++ wrapper puts the
-# FMU's resources/ first on sys.path and imports "pythonfmu", so without this the session would
-# keep the copy bundled in the first FMU loaded (it has no build binaries; later in-process builds
-# of other tests would then produce FMUs without binaries).
+# Import pythonfmu from the environment before any FMU is loaded: plain pythonfmu FMUs (the
+# orchestrator's test fixtures) bundle "pythonfmu" under that name, and the session would keep the
+# first one loaded (without build binaries; later in-process builds would lack them). Our FMUs
+# carry it inside their own package.
 import pythonfmu  # noqa: F401,E402
 
 
@@ -43,6 +43,17 @@ class LoadedFmu:
 
 FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 1, 2, 3, 4
 STEP = 0.005  # the components' default communication step (s)
+
+# Per built FMU, inputs that move every output without diverging within 1000 steps of 5 ms
+# (unlisted inputs stay at their start value 0); used by the C-host and state tests.
+EXCITING_INPUTS = {
+    "QuadrotorPlant": {"thrust": 0.62, "tau_p": 1e-6, "tau_q": -2e-6, "tau_r": 5e-7},
+    "PositionPD": {"x_ref": 1.0, "z_ref": 0.5, "vy_ref": 0.1, "az_ref": 0.2, "x": 0.1, "vz": -0.05, "phi": 0.02},
+    "AttitudeCAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "AttitudeNAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
+    "FaultBlock": {"u": 0.3},
+    "ReferenceTrajectory": {},
+}
 
 
 # ------------------------------------------------------------------ kinematics for expectations

@@ -6,6 +6,8 @@ free when nothing changed; identifier -> path.
 
 ``toy_fmus``: the toy components of ``uavcosim_test_toy.py``, built into a session tmp dir.
 
+``modified_pd_fmu``: a modified build of PositionPD (``uavcosim_test_modified_pd.py``).
+
 ``load_fmu``: instantiate an FMU through fmpy with a logger that records every message.
 """
 from __future__ import annotations
@@ -16,8 +18,9 @@ from pathlib import Path
 
 import pytest
 
-# The installed pythonfmu must be in sys.modules before any FMU loads: a pythonfmu FMU loaded
-# first puts its own bundled copy there (without the builder's binaries).
+# The installed pythonfmu must be in sys.modules before any plain pythonfmu FMU loads (e.g. the
+# orchestrator's test fixtures): those bundle it under that name, without the builder's binaries.
+# Ours carry it inside their own package.
 import pythonfmu  # noqa: E402,F401
 
 HERE = Path(__file__).resolve().parent
@@ -25,7 +28,7 @@ if str(HERE) not in sys.path:
     sys.path.insert(0, str(HERE))  # uavcosim_test_toy (bundled into the toy FMUs), _fmus_paths
 
 from _fmi import LoadedFmu, free, instantiate  # noqa: E402
-from _fmus_paths import REPO, TOY_COMPONENTS  # noqa: E402
+from _fmus_paths import MODIFIED_PD, REPO, TOY_COMPONENTS  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -45,6 +48,15 @@ def toy_fmus(tmp_path_factory) -> dict[str, Path]:
 
     out = tmp_path_factory.mktemp("toy_fmus")
     return {r.identifier: r.path for r in build_components(TOY_COMPONENTS, out)}
+
+
+@pytest.fixture(scope="session")
+def modified_pd_fmu(tmp_path_factory) -> Path:
+    """A modified build of PositionPD (uavcosim_test_modified_pd.py), same model identifier."""
+    from uavcosim_fmus.build import build_components
+
+    (result,) = build_components(MODIFIED_PD, tmp_path_factory.mktemp("modified_pd"))
+    return result.path
 
 
 @pytest.fixture

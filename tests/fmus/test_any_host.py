@@ -1,0 +1,146 @@
+"""The FMUs in a host without Python: a C program (compiled here, linking no Python, no LD_PRELOAD)
+loads each built FMU's linux64 binary, runs two instances for 1000 steps, and must print the same
+outputs as fmpy computes for the same inputs in this process."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmpy
+import pytest
+
+from uavcosim_fmus import build
+from _fmi import EXCITING_INPUTS as INPUTS
+from _fmi import free, instantiate, model_description
+
+HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi_host.c"
+SYSTEM_LIBPYTHON = f"libpython3.{sys.version_info.minor}.so.1.0"  # Debian's package libpython3.11 (installed here)
+STEPS = 1000
+H = 0.005
+
+
+def _clean_env(**extra) -> dict:
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "UAVCOSIM_PYTHON_LIBRARY")}
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory) -> Path:
+    from uavcosim_fmus import native
+
+    exe = tmp_path_factory.mktemp("c_host") / "fmi_host"
+    proc = subprocess.run([native.compiler(), "-O1", "-Wall", f"-I{native.fmi_include_dir()}", str(HOST_SOURCE),
+                           "-o", str(exe), "-ldl"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    needed = subprocess.run(["readelf", "-d", str(exe)], capture_output=True, text=True).stdout
+    assert "NEEDED" in needed and "python" not in needed.lower()
+    return exe
+
+
+def _run_host(c_host, fmu: Path, inputs: dict, env=None, steps=STEPS):
+    md = model_description(fmu)
+    unzipped = Path(fmpy.extract(str(fmu)))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    args = [str(c_host), str(unzipped / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
+            md.guid, (unzipped / "resources").as_uri(), repr(H), str(steps),
+            ",".join(f"{vr[n]}={v!r}" for n, v in inputs.items()), ",".join(str(vr[n]) for n in outputs)]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env or _clean_env())
+    return proc, outputs
+
+
+def _fmpy_outputs(fmu: Path, inputs: dict, outputs: list[str]) -> list[float]:
+    inst = instantiate(fmu, "fmpy", **inputs)
+    try:
+        for i in range(STEPS):
+            inst.set(**inputs)
+            inst.slave.doStep(i * H, H)
+        return inst.get(*outputs)
+    finally:
+        free(inst)
+
+
+def test_c_host_without_python_runs_every_fmu_like_fmpy(built_fmus, c_host):
+    assert set(INPUTS) == set(built_fmus)
+    for ident, fmu in built_fmus.items():
+        proc, outputs = _run_host(c_host, fmu, INPUTS[ident])
+        assert proc.returncode == 0, f"{ident}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        recorded = build.read_build_info(fmu)["libpython"]
+        assert f"LOG c_host_0 0 logAll: loaded CPython 3.{sys.version_info.minor}." in proc.stderr
+        assert f"from {recorded} (recorded at build)" in proc.stderr, proc.stderr
+        lines = proc.stdout.splitlines()
+        assert len(lines) == 2, proc.stdout
+        expected = _fmpy_outputs(fmu, INPUTS[ident], outputs)
+        for line in lines:
+            got = [float(x) for x in line.split(":")[1].split()]
+            assert got == expected, f"{ident}: C host {got} != fmpy {expected}"
+
+
+def test_a_libpython_named_by_the_variable_is_used(built_fmus, c_host):
+    """The system's libpython by soname (Debian's /usr/lib/python3.11 standard library, not the
+    build interpreter's) runs the FMU to the same numbers."""
+    fmu = built_fmus["PositionPD"]
+    proc, outputs = _run_host(c_host, fmu, INPUTS["PositionPD"], env=_clean_env(UAVCOSIM_PYTHON_LIBRARY=SYSTEM_LIBPYTHON))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"from {SYSTEM_LIBPYTHON} ($UAVCOSIM_PYTHON_LIBRARY)" in proc.stderr
+    expected = _fmpy_outputs(fmu, INPUTS["PositionPD"], outputs)
+    assert [float(x) for x in proc.stdout.splitlines()[0].split(":")[1].split()] == expected
+
+
+def test_no_python_library_gives_null_and_says_what_to_set(built_fmus, c_host):
+    proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
+                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="/nonexistent/libpython3.11.so.1.0"))
+    assert proc.returncode == 4, proc.stderr  # fmi2Instantiate returned NULL
+    assert "no CPython >= 3.11 shared library found" in proc.stderr
+    assert "/nonexistent/libpython3.11.so.1.0" in proc.stderr and "UAVCOSIM_PYTHON_LIBRARY" in proc.stderr
+
+
+def test_a_library_that_is_not_cpython_is_refused(built_fmus, c_host):
+    """A library that is not CPython >= 3.11 is named and refused (here: the C library)."""
+    proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
+                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="libc.so.6"))
+    assert proc.returncode == 4 and "libc.so.6: not a CPython library" in proc.stderr, proc.stderr
+
+
+def test_loader_source_and_both_binaries_are_in_the_fmu(built_fmus):
+    for ident, fmu in built_fmus.items():
+        names = set(zipfile.ZipFile(fmu).namelist())
+        assert {f"binaries/linux64/{ident}.so", "binaries/linux64/pythonfmu-export.so",
+                "sources/uavcosim_loader.c", "sources/fmi2Functions.h", "sources/BUILD.txt"} <= names, ident
+
+
+def test_the_binary_rebuilt_from_the_fmus_own_sources_runs(built_fmus, c_host, tmp_path):
+    """sources/ is enough to rebuild the loader (as sources/BUILD.txt says), and the result runs."""
+    from uavcosim_fmus import native
+
+    fmu = built_fmus["FaultBlock"]
+    unzipped = tmp_path / "fmu"
+    zipfile.ZipFile(fmu).extractall(unzipped)
+    binary = unzipped / "binaries" / "linux64" / "FaultBlock.so"
+    binary.unlink()
+    proc = subprocess.run([native.compiler(), *native.CFLAGS, "-I.", "uavcosim_loader.c", "-o", str(binary),
+                           *native.LIBS], cwd=unzipped / "sources", capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    md = model_description(fmu)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    proc = subprocess.run([str(c_host), str(binary), md.guid, (unzipped / "resources").as_uri(), repr(H), "10",
+                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60, env=_clean_env())
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["instance", "0:", "0.25", "instance", "1:", "0.25"]
+
+
+def test_each_fmu_documents_its_interface_with_a_reference_plot(built_fmus):
+    for ident, fmu in built_fmus.items():
+        with zipfile.ZipFile(fmu) as zf:
+            page = zf.read("documentation/index.html").decode()
+            png = zf.read("documentation/reference_run.png")
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000, ident
+        assert f"<h1>{ident}</h1>" in page and '<img src="reference_run.png"' in page
+        for v in model_description(fmu).modelVariables:
+            assert f"<td><code>{v.name}</code></td>" in page, (ident, v.name)
+        assert "Runtime requirement:</b> CPython &gt;= 3.11" in page

@@ -135,8 +135,8 @@ def test_rate_references_are_J2_inverse_K_eta_angle_error(built_fmus, fmu_instan
     close(fmu.get(*RATE_REFS), want)
     fmu.slave.doStep(0.0, STEP)  # sampled at t = 0 with the same inputs: unchanged
     close(fmu.get(*RATE_REFS), want)
-    if angles["psi_ref"] == 3.0:
-        assert abs(want[2]) < 3.0 * PARAMS["K_eta"]  # the short way round (|error| 0.28 rad)
+    if angles["psi_ref"] == 3.0:  # the FMU's own r_ref takes the short way round (|error| 0.28 rad, not 6)
+        assert abs(fmu.get(*RATE_REFS)[2]) < 3.0 * PARAMS["K_eta"]
 
 
 # ------------------------------------------------------------------ control laws

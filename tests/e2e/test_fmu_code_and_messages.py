@@ -53,7 +53,7 @@ def test_a_bad_parameter_of_any_component_reports_that_fmus_text(setting, text, 
 def test_an_unstable_controller_fails_the_run_naming_quantity_and_step(tmp_path):
     """The paper's alpha = 1000 at 5 ms is unstable (docs/model.md): NAS reports it itself."""
     proc = uavcosim("run", ROOT / "scenarios" / "paper" / "nas_nominal.toml", "--set", "attitude.alpha=1000",
-                    "--stop-time", "1", "--out", tmp_path)
+                    "--stop-time", "0.2", "--out", tmp_path)  # it diverges at 0.075 s
     assert proc.returncode != 0
     assert "AttitudeNAS instance 'attitude'" in proc.stderr and "with step size h = 0.005 s" in proc.stderr
     assert "the NAS loop is unstable at this step size" in proc.stderr, proc.stderr[-2000:]

@@ -92,7 +92,7 @@ RUNTIME_NOTE = (
     "with pythonfmu, needs only its standard library). In an importer written in Python (e.g. fmpy) the "
     "FMU uses that interpreter, which must be >= 3.11. In any other host the linux64 binary loads "
     "libpython itself: the library named by $UAVCOSIM_PYTHON_LIBRARY, else the build interpreter's, "
-    "else libpython3.11 to 3.14.so.1.0 from the linker path; if none is found fmi2Instantiate logs what "
+    "else libpython3.11.so.1.0 ... libpython3.14.so.1.0 on the linker path; if none is found fmi2Instantiate logs what "
     "to install and returns NULL. Instantiate with loggingOn=true to receive error messages; a failed "
     "step makes fmi2DoStep return fmi2Discard (details in the log), a failed initialisation fmi2Fatal."
 )

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import RunError
+from . import log_proxy
 
 # --------------------------------------------------------------------------------------------
 # instances
@@ -75,7 +76,6 @@ class Instance:
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,
             fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
         )
 
         self.cm = cm
@@ -97,7 +97,7 @@ class Instance:
             self.cleanup()
             raise RunError(f"component '{cm.name}' ({cm.path}): cannot load the FMU's shared library: {exc}") from None
 
-        def logger(env, instance_name, status, category, message):
+        def logger(instance_name, status, category, message):
             label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
             text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
             self.log.append(f"[{label}] {text}")
@@ -105,14 +105,11 @@ class Instance:
                 self.warnings += 1
 
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        # No fmpy.logging.addLoggerProxy: it keeps ONE process-wide target, so every FMU's messages
-        # would reach the last instance's logger (and crash once that instance is freed). The cost:
-        # printf arguments of a C FMU's message are not substituted (the format text is kept).
+        # our per-instance formatting proxy, not fmpy's one-process-wide one (see log_proxy.py)
+        self._log_keepalive = log_proxy.install(callbacks, logger)
         self._callbacks = callbacks
-        self._logger = logger
         self.t = math.nan
         self.phase = "instantiate"
         self.call("instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=logging_on))

@@ -54,18 +54,39 @@ class Recorder:
         blk = self.batch[:self.nb].copy() if self.nb else None
         self.nb = self.checked = 0
         if blk is not None:
-            self.blocks.append(blk)
-            if self.writer is not None:
-                try:
-                    self.writer.write_block(blk)
-                except RunError:
-                    self.writer = None
-                    raise
+            self._keep(blk)
+
+    def _keep(self, blk: np.ndarray) -> None:
+        self.blocks.append(blk)
+        if self.writer is not None:
+            try:
+                self.writer.write_block(blk)
+            except RunError:
+                self.writer = None
+                raise
 
     def check_and_flush(self) -> str | None:
         bad = self.check()
         self.flush()
         return bad
+
+    def snapshot(self) -> tuple[np.ndarray, int, int]:
+        """For a checkpoint: every row so far, how many of them are not flushed yet, how many of
+        those are checked for divergence."""
+        rows = np.vstack(self.blocks + [self.batch[:self.nb]]) if self.blocks else self.batch[:self.nb].copy()
+        return rows, self.nb, self.checked
+
+    def restore(self, rows: np.ndarray, pending: int, checked: int) -> None:
+        """Continue from a :meth:`snapshot`: the flushed rows are kept and written again (the
+        resumed run's results.csv is the whole run's), the pending ones go back into the batch."""
+        if rows.ndim != 2 or rows.shape[1] != self.batch.shape[1] or not 0 <= checked <= pending <= min(len(rows), self.size - 1):
+            raise RunError(f"recorded rows of shape {rows.shape} (pending {pending}, checked {checked}) do not fit "
+                           f"this run's {self.batch.shape[1]} columns")
+        done = len(rows) - pending
+        self.batch[:pending] = rows[done:]
+        self.nb, self.checked = pending, checked
+        if done:
+            self._keep(rows[:done].copy())
 
     def data(self) -> np.ndarray:
         return np.vstack(self.blocks) if self.blocks else np.zeros((0, max(1, len(self.columns))))

@@ -191,6 +191,26 @@ class Instance:
             return self.call(f"fmi2GetBoolean({v.name})", lambda: fmu.getBoolean([v.vr]))[0]
         return self.call(f"fmi2GetString({v.name})", lambda: fmu.getString([v.vr]))[0]
 
+    # -- the FMU's state as bytes (fmi2GetFMUstate + fmi2SerializeFMUstate; checkpoints)
+
+    def serialized_state(self) -> bytes:
+        """The FMU's whole state now, serialised by the FMU itself; the FMU-side state is freed."""
+        fmu = self.fmu
+        state = self.call("fmi2GetFMUstate", fmu.getFMUstate)
+        try:
+            return bytes(self.call("fmi2SerializeFMUstate", lambda: fmu.serializeFMUstate(state)))
+        finally:
+            self.call("fmi2FreeFMUstate", lambda: fmu.freeFMUstate(state))
+
+    def restore_serialized_state(self, data: bytes) -> None:
+        """Put the FMU into a state written by :meth:`serialized_state` (of an instance of the same FMU)."""
+        fmu = self.fmu
+        state = self.call("fmi2DeSerializeFMUstate", lambda: fmu.deSerializeFMUstate(data))
+        try:
+            self.call("fmi2SetFMUstate", lambda: fmu.setFMUstate(state))
+        finally:
+            self.call("fmi2FreeFMUstate", lambda: fmu.freeFMUstate(state))
+
     def terminate_and_free(self, terminate: bool = True) -> None:
         if self.fmu is None:
             return

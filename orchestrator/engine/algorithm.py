@@ -207,9 +207,12 @@ def record_row(recorder, sig: np.ndarray, rec_idx: np.ndarray, slow_rec: list, t
 
 
 def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps: int, jacobi: bool,
-             recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState) -> str | None:
-    """The macro steps 0 .. n_steps-1: the one FMI call sequence. Returns the divergence message
+             recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState,
+             k_start: int = 0, save_k: int = -1, on_save=None) -> str | None:
+    """The macro steps k_start .. n_steps-1: the one FMI call sequence. Returns the divergence message
     (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed.
+    At step ``save_k`` (before anything of it happens) ``on_save(k)`` writes a checkpoint and
+    returns the next index to save at (-1: none): one integer comparison per step.
 
     One function on purpose, and longer than the others: it runs 6000 x 4 times per paper run,
     so everything is a local, nothing is a call that need not be, and each FMI status is handled
@@ -223,8 +226,11 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
     take = np.take
     t_c = ctypes.c_double(0.0)
     ONE = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
+    state.k_done = k_start
     state.loop_t0 = _time.perf_counter()
-    for k in range(n_steps):
+    for k in range(k_start, n_steps):
+        if k == save_k:
+            save_k = on_save(k)
         t = t0 + k * h
         if jacobi:
             for cp in order:

@@ -44,6 +44,8 @@ class ExecutionResult:
     warnings: list[str] = field(default_factory=list)
     profile: dict[str, Any] | None = None
     loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
+    checkpoints: list[str] = field(default_factory=list)  # checkpoint files written
+    resumed_from: dict[str, Any] | None = None  # {"checkpoint": path, "time": t} of a resumed run
 
     @property
     def simulated_time(self) -> float:
@@ -76,7 +78,7 @@ class Execution:
 
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
-                 logging_on: bool = True, background_writer: bool | None = None):
+                 logging_on: bool = True, background_writer: bool | None = None, checkpoints=None):
         self.system = system
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
@@ -85,6 +87,7 @@ class Execution:
         self.warn_cb = warn
         self.logging_on = logging_on
         self.background_writer = background_writer  # None: a forked writer process where possible
+        self.checkpoints = checkpoints  # engine.checkpoint.Checkpointing, or None
         self.plan = make_plan(system)
         self.layout = make_layout(system, self.plan)
         self.warnings: list[str] = []
@@ -133,8 +136,15 @@ class Execution:
             status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
-            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time,
+            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **self._checkpoint_info(),
         )
+
+    def _checkpoint_info(self) -> dict[str, Any]:
+        ck = self.checkpoints
+        if ck is None:
+            return {}
+        resumed = None if ck.resume is None else {"checkpoint": str(ck.resume.path), "time": ck.resume.time}
+        return {"checkpoints": [str(p) for p in ck.written], "resumed_from": resumed}
 
     def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> None:
         """Bind, initialise, loop, record the final row; the outcome goes into ``out``."""
@@ -154,11 +164,16 @@ class Execution:
         slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
         recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer)
         rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
+        k0, save_k, on_save = 0, -1, None
+        if self.checkpoints is not None:  # a resumed run starts at the checkpoint's step, in its state
+            k0, save_k, on_save = self.checkpoints.attach(layout, insts, sig, manipulators.faults, recorder)
+            state.k_done = k0
         bad = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
-                                     rec_every=rec_every, progress=self.progress, state=state)
+                                     rec_every=rec_every, progress=self.progress, state=state,
+                                     k_start=k0, save_k=save_k, on_save=on_save)
         finally:
             out.k_done = state.k_done
             if state.loop_t0 is not None:

@@ -3,6 +3,8 @@
 
 * :func:`load_scenario` / :func:`validate`: the one loading path (merge, override, validate);
 * :func:`run_scenario`: run and write results.csv, metrics.json, fault_events.csv and plots;
+  save checkpoints of the run, resume from one;
+* :func:`read_checkpoint`: a checkpoint file's manifest (what, when, of which scenario and FMUs);
 * :func:`export_ssp`, :func:`check_role`, :func:`describe_fmu`, :func:`fmu_path`.
 
 Our component FMUs are built only through an injected :data:`ComponentBuilder` (``builder=``):
@@ -136,23 +138,31 @@ class RunResult:
 def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = None, *, fmu_dir=None,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
-                 overrides: Overrides = ()) -> RunResult:
+                 overrides: Overrides = (), save_state_at: Iterable[float] = (),
+                 resume_from: Path | str | None = None) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
     computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError.
 
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
-    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``)."""
+    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``).
+
+    ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
+    written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
+    scenario and FMUs to continue from, bit-identically (docs/checkpoints.md). Both are checked
+    before anything is instantiated (InputError naming the component, the time or what differs)."""
     from . import run_outputs
     from .engine import Execution
+    from .engine.checkpoint import prepare
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
-    execution = Execution(system, out, profile=profile, progress=progress, warn=warn)
+    checkpoints = prepare(system, out, save_state_at, resume_from)
+    execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints)
     run_outputs.prepare(out, sc)
     try:
         res = execution.run()
@@ -161,6 +171,15 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
         raise
     doc = run_outputs.finish(out, system, res, plots=plots)
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
+
+
+def read_checkpoint(path: Path | str) -> dict[str, Any]:
+    """The manifest of a checkpoint file written by ``run_scenario(save_state_at=...)``: time,
+    step index, the scenario's path, content and SHA-256, each component's FMU, GUID, SHA-256 and
+    state size (docs/checkpoints.md). InputError if the file is not a readable checkpoint."""
+    from .engine.checkpoint import read
+
+    return read(path).manifest
 
 
 def export_ssp(scenario: Scenario | Path | str, out: Path | str, *, fmu_dir=None, builder: ComponentBuilder | None = None,

@@ -30,6 +30,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary (errors still go to stderr)")
     p.add_argument("--profile", action="store_true", help="measure time inside FMI calls vs the master's own overhead")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--save-state-at", action="append", default=[], type=_times, metavar="T[,T...]",
+                   help="write a checkpoint of the whole run at time T (s, on the macro grid) to "
+                        "OUT/checkpoint_<T>s.zip; repeatable, or a comma-separated list")
+    p.add_argument("--resume-from", metavar="CHECKPOINT",
+                   help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
+                        "(results.csv and metrics cover the whole run)")
+
+
+def _times(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time in s or a comma-separated list of times, got {text!r}") from None
 
 
 def _fmt(v) -> str:
@@ -76,6 +89,10 @@ def summary(data: dict, out_dir: Path) -> str:
     if data.get("profile"):
         p = data["profile"]
         lines.append(f"profile    FMU calls {p['fmu_us_per_step']:.1f} us/step, master overhead {p['overhead_us_per_step']:.1f} us/step")
+    if data.get("resumed_from"):
+        lines.append(f"resumed    from {data['resumed_from']['checkpoint']} at t = {data['resumed_from']['time']:g} s")
+    for path in data.get("checkpoints") or []:
+        lines.append(f"checkpoint {path}")
     lines.append(f"output     {out_dir}")
     return "\n".join(lines)
 
@@ -90,7 +107,8 @@ def run(args) -> int:
     sc = api.load_scenario(args.scenario, overrides=args.set, step=args.step, stop_time=args.stop_time, coupling=args.coupling)
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
-                               plots=not args.no_plots, warn=warn, builder=cli_builder)
+                               plots=not args.no_plots, warn=warn, builder=cli_builder,
+                               save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from)
     finally:
         prog.close()
     if not quiet:

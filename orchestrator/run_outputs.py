@@ -80,5 +80,7 @@ def summary_of(sc: Scenario, res) -> dict[str, Any]:
         "init_order": res.init_order,
         "delayed_connections": res.delayed,
         "warnings": res.warnings,
+        "checkpoints": res.checkpoints,
+        "resumed_from": res.resumed_from,
         "metrics": {},
     }

@@ -51,6 +51,8 @@ RECORDED = "recorded.npy"
 FAULTS = "faults.json"
 STATE_DIR = "fmu_states"
 
+_REQUIRED = ("time", "step_index", "scenario", "components", "layout_sha256", "recorder")
+
 # attributes of a fault object fixed by the scenario (rebuilt equal on resume); all others are state
 _FAULT_STATIC = frozenset({"name", "target", "ratio", "schedule", "seed", "sample_dt"})
 
@@ -74,8 +76,9 @@ def save_indices(sc: Scenario, times: Iterable[float], after: int = -1) -> list[
         where = f"--save-state-at {t:g}"
         if not (isinstance(t, int | float) and math.isfinite(t)):
             raise InputError(f"{where}: expected a time in s")
-        if not is_multiple(t - t0, h):
-            k = int((t - t0) // h)
+        x = t - t0
+        if x != 0 and not is_multiple(abs(x), h):
+            k = int(x // h)
             raise InputError(f"{where}: not on the macro-step grid of {sc.path} (start {t0:g} s, step {h:g} s); "
                              f"expected start + k*step, e.g. {time_at(t0, h, k):g} or {time_at(t0, h, k + 1):g}")
         k = int(round((t - t0) / h))
@@ -113,7 +116,16 @@ def scenario_document(sc: Scenario) -> dict[str, Any]:
         comp.pop("fmu_path", None)
         comp.pop("source", None)
     doc["faults"] = {f["name"]: f for f in doc["faults"]}
-    return json.loads(json.dumps(doc, sort_keys=True, default=str))
+    return _numbers_as_floats(json.loads(json.dumps(doc, sort_keys=True, default=str)))
+
+
+def _numbers_as_floats(x: Any) -> Any:
+    """300 and 300.0 set the same value (an FMU Integer gets int() of either): compare them equal."""
+    if isinstance(x, dict):
+        return {k: _numbers_as_floats(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_numbers_as_floats(v) for v in x]
+    return float(x) if isinstance(x, int) and not isinstance(x, bool) else x
 
 
 def _sha256(data: bytes) -> str:
@@ -269,6 +281,9 @@ def read(path: Path | str) -> Checkpoint:
             if manifest.get("format") != FORMAT or manifest.get("version") != VERSION:
                 raise InputError(f"{path}: not a {FORMAT} version {VERSION} file "
                                  f"(manifest says format {manifest.get('format')!r}, version {manifest.get('version')!r})")
+            missing = [key for key in _REQUIRED if key not in manifest]
+            if missing:
+                raise InputError(f"{path}: {MANIFEST} lacks {', '.join(missing)}")
             states = {name: z.read(c["state"]) for name, c in manifest["components"].items()}
             signals = np.load(io.BytesIO(z.read(SIGNALS)), allow_pickle=False)
             recorded = np.load(io.BytesIO(z.read(RECORDED)), allow_pickle=False)
@@ -286,11 +301,10 @@ def check_matches(ckpt: Checkpoint, system: System, layout: Layout) -> None:
     """Refuse a checkpoint of another scenario, other FMUs or another layout, naming what differs."""
     m, sc = ckpt.manifest, system.scenario
     where = f"--resume-from {ckpt.path}"
-    doc = scenario_document(sc)
-    if m["scenario"]["sha256"] != document_hash(doc):
-        diffs = _differences(m["scenario"]["document"], doc)
+    diffs = _differences(_numbers_as_floats(m["scenario"]["document"]), scenario_document(sc))
+    if diffs:
         shown = "; ".join(diffs[:8]) + (f"; ... ({len(diffs)} differences)" if len(diffs) > 8 else "")
-        raise InputError(f"{where}: the checkpoint is of another scenario ({m['scenario']['path']}), not {sc.path}: {shown or 'content differs'}")
+        raise InputError(f"{where}: this run's scenario ({sc.path}) differs from the checkpoint's ({m['scenario']['path']}): {shown}")
     for name, cm in system.components.items():
         saved, now = m["components"][name], fmu_identity(cm)
         for key, what in (("guid", "GUID"), ("sha256", "file SHA-256")):

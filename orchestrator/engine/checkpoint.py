@@ -329,7 +329,13 @@ class Checkpointing:
         self.out_dir = out_dir
         self.resume = resume
         self.written: list[Path] = []
+        self._saved: set[int] = set()
         self._identity = {name: fmu_identity(cm) for name, cm in system.components.items()}
+
+    def unwritten(self) -> list[float]:
+        """The requested save times not reached (the run failed or diverged before them)."""
+        sc = self.system.scenario
+        return [time_at(sc.start_time, sc.step, k) for k in self.save_at if k not in self._saved]
 
     def attach(self, layout: Layout, insts: dict, sig: np.ndarray, faults: list, recorder) -> tuple[int, int, Callable[[int], int] | None]:
         """Restore the resumed state (if any) into the bound run; returns (first step index,
@@ -380,6 +386,7 @@ class Checkpointing:
             raise RunError(f"checkpoint {path}: {exc}") from None
         write(path, manifest, states, sig.copy(), recorded, fstates)
         self.written.append(path)
+        self._saved.add(k)
 
 
 def prepare(system: System, out_dir: Path | None, save_state_at: Iterable[float] = (),

@@ -132,17 +132,20 @@ class Execution:
         columns = self.layout.columns
         recorder = self._recorder
         data = recorder.data() if recorder is not None else np.zeros((0, max(1, len(columns))))
+        checkpoints = self._checkpoint_info(out.k_done)
         return ExecutionResult(
             status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
-            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **self._checkpoint_info(),
+            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **checkpoints,
         )
 
-    def _checkpoint_info(self) -> dict[str, Any]:
+    def _checkpoint_info(self, k_done: int) -> dict[str, Any]:
         ck = self.checkpoints
         if ck is None:
             return {}
+        for t in ck.unwritten():
+            self._warn(f"no checkpoint at t = {t:g} s: the run ended at t = {time_at(self.sc.start_time, self.sc.step, k_done):g} s")
         resumed = None if ck.resume is None else {"checkpoint": str(ck.resume.path), "time": ck.resume.time}
         return {"checkpoints": [str(p) for p in ck.written], "resumed_from": resumed}
 

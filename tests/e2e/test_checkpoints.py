@@ -128,9 +128,13 @@ def test_the_command_line_saves_resumes_and_refuses(tmp_path):
     proc = uavcosim(*base, "--out", tmp_path / "a", "--save-state-at", "0.5,0.75", "--save-state-at", 0.9)
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "a").glob("checkpoint_*")) == ["checkpoint_0.5s.zip", "checkpoint_0.75s.zip", "checkpoint_0.9s.zip"]
-    proc = uavcosim(*base, "--out", tmp_path / "b", "--resume-from", tmp_path / "a" / "checkpoint_0.75s.zip")
+    proc = uavcosim(*base, "--out", tmp_path / "b", "--resume-from", tmp_path / "a" / "checkpoint_0.5s.zip", "--save-state-at", 0.75)
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "a" / "results.csv").read_bytes() == (tmp_path / "b" / "results.csv").read_bytes()
+    # the resumed run's own checkpoint holds what the uninterrupted run's holds: the restore was complete
+    with zipfile.ZipFile(tmp_path / "a" / "checkpoint_0.75s.zip") as za, zipfile.ZipFile(tmp_path / "b" / "checkpoint_0.75s.zip") as zb:
+        assert sorted(za.namelist()) == sorted(zb.namelist())
+        assert all(za.read(n) == zb.read(n) for n in za.namelist())
     proc = uavcosim(*base, "--out", tmp_path / "c", "--resume-from", tmp_path / "a" / "checkpoint_0.75s.zip", "--set", "attitude.alpha=250")
     assert proc.returncode == 2 and "components.attitude.parameters.alpha: checkpoint 300.0, this run 250.0" in proc.stderr
     proc = uavcosim(*base, "--out", tmp_path / "d", "--save-state-at", 0.0025)
@@ -144,3 +148,12 @@ def test_saving_with_an_fmu_that_cannot_serialise_its_state_is_an_input_error_na
     assert proc.returncode == 2, proc.stderr
     assert "component 'position'" in proc.stderr and 'canSerializeFMUstate="false"' in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr and not (tmp_path / "results.csv").exists()
+
+
+def test_a_save_time_the_run_does_not_reach_is_reported(tmp_path):
+    warnings = []
+    sc = load_scenario(CATALOGUE, stop_time=3.0, overrides=["simulation.divergence_bound=0.7"])  # z_ref passes 0.7 at 2.445 s
+    res = run_scenario(sc, tmp_path, fmu_dir=FMU_DIR, plots=False, builder=ensure_built, save_state_at=[1.0, 2.9], warn=warnings.append)
+    assert res.status == "diverged" and [p.rsplit("/", 1)[-1] for p in res.metrics["checkpoints"]] == ["checkpoint_1s.zip"]
+    assert "no checkpoint at t = 2.9 s: the run ended at t = 2.445 s" in warnings
+    assert not (tmp_path / "checkpoint_2.9s.zip").exists()

@@ -355,6 +355,7 @@ class Checkpointing:
         for name, inst in insts.items():
             inst.phase = f"restoring the state of checkpoint {ck.path}"
             inst.restore_serialized_state(ck.states[name])
+            inst.phase = "after initialisation"
         sig[:] = ck.signals
         restore_fault_states(faults, ck.faults, f"--resume-from {ck.path}")
         rec = ck.manifest["recorder"]

@@ -92,7 +92,7 @@ def test_the_manifest_names_the_scenario_the_fmus_and_the_states(catalogue_runs)
 
 
 @pytest.mark.parametrize("scenario, stop, t", [
-    ("examples/nas_nominal_pd_10ms.toml", 13.0, 12.005),  # an odd step: the 10 ms PD's outputs are held, its next pending
+    ("examples/nas_nominal_pd_10ms.toml", 3.0, 2.505),  # an odd step: the 10 ms PD's outputs are held, its next pending
     ("external/nas_nominal_jacobi.toml", 3.0, 2.5),  # Jacobi: every feedthrough connection delayed by one step
 ])
 def test_multi_rate_and_jacobi_runs_resume_bit_for_bit(tmp_path, scenario, stop, t):

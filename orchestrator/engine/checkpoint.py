@@ -340,6 +340,9 @@ class Checkpointing:
     def attach(self, layout: Layout, insts: dict, sig: np.ndarray, faults: list, recorder) -> tuple[int, int, Callable[[int], int] | None]:
         """Restore the resumed state (if any) into the bound run; returns (first step index,
         first save index or -1, the save callback for the loop)."""
+        unable = [name for name, inst in insts.items() if not hasattr(inst, "serialized_state")]
+        if unable:  # an instance kind (e.g. one run in another process) that does not carry FMU states
+            raise RunError(f"checkpoints: the instance of component(s) {', '.join(unable)} cannot save or restore FMU states")
         k0 = self._restore(insts, sig, faults, recorder) if self.resume is not None else 0
         pending = [k for k in self.save_at if k >= k0]
 

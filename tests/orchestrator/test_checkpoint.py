@@ -143,3 +143,15 @@ def test_saving_with_fmus_that_cannot_serialise_their_state_names_them(write_sce
     assert msg.startswith("--save-state-at: ") and "component 's'" in msg and "component 'a'" in msg
     assert 'canGetAndSetFMUstate="false" and canSerializeFMUstate="false"' in msg
     assert not (tmp_path / "o" / "results.csv").exists()
+
+
+def test_an_instance_that_cannot_carry_fmu_states_is_named_before_the_loop():
+    from uavcosim.errors import RunError
+
+    class _System:
+        components: dict = {}
+        scenario = _Sc
+
+    ck = C.Checkpointing(_System, [10], None, None)
+    with pytest.raises(RunError, match="the instance of component\\(s\\) worker cannot save or restore FMU states"):
+        ck.attach(None, {"worker": object()}, np.zeros(1), [], None)

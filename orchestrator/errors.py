@@ -24,3 +24,11 @@ class RunError(UavcosimError):
     be written). Whatever was computed up to the failure is kept and marked incomplete."""
 
     exit_code = 1
+
+
+class Terminated(RunError):
+    """A component asked to end the simulation (FMI 3.0: ``fmi3DoStep`` returned
+    ``terminateSimulation = true``): the run ends there with status ``terminated``, keeping every
+    row up to that time; not a failure (exit 0). The message names the component and the time."""
+
+    exit_code = 0

@@ -16,12 +16,14 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .fmi.model_description import output_feedthrough, read_model_description, unit_of
+from .fmi.model_description import capability_findings, output_feedthrough, read_model_description, unit_of
+from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared_range
+from .fmi.types import kind as type_kind
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
 from .problems import Problem, errors_of, raise_if_errors, suggest
 
-TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")  # FMI 2.0; FMI 3.0 types: fmi/types.py
 SETTABLE_CAUSALITIES = ("parameter", "input")
 
 
@@ -39,6 +41,8 @@ class Var:
     unit: str | None  # declared by the FMU or by the scenario's `units`
     start: str | None
     description: str | None = None
+    min: str | None = None  # declared bounds (integer connections are range-checked against them)
+    max: str | None = None
 
 
 @dataclass
@@ -54,6 +58,7 @@ class ComponentModel:
     feedthrough_source: str
     step: float  # the component's communication step
     ratio: int  # step / macro step
+    arrays: dict[str, str] = field(default_factory=dict)  # FMI 3.0 array variables (not addressable): name -> 'Float64[3]'
 
     @property
     def name(self) -> str:
@@ -96,19 +101,26 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
     rev: dict[str, str] = {}
     for role, fmu_name in spec.variables.items():
         rev[fmu_name] = role
+    arrays: dict[str, str] = {}
     for v in md.modelVariables:
+        if getattr(v, "dimensions", None):  # FMI 3.0 arrays: left out, refused by name (see array_problem)
+            arrays[v.name] = f"{v.type}[{', '.join(str(d.start or '?') for d in v.dimensions)}]"
+            continue
         vars_[v.name] = Var(
             name=v.name, role=rev.get(v.name, v.name), vr=v.valueReference, type=v.type, causality=v.causality,
             variability=v.variability, initial=v.initial, unit=unit_of(v), start=v.start, description=v.description,
+            min=getattr(v, "min", None), max=getattr(v, "max", None),
         )
     roles = dict(spec.variables)
     for role, fmu_name in spec.variables.items():
         if fmu_name not in vars_:
-            problems.append(Problem("error", f"{where('variables', role)}: FMU {path.name} has no variable '{fmu_name}'{suggest(fmu_name, vars_)}"))
+            why = array_problem(fmu_name, arrays) or f"has no variable '{fmu_name}'{suggest(fmu_name, vars_)}"
+            problems.append(Problem("error", f"{where('variables', role)}: FMU {path.name} {why}"))
             del roles[role]
         elif role in vars_ and role != fmu_name:
             problems.append(Problem("error", f"{where('variables', role)}: role name '{role}' is also the name of another FMU variable; choose a different role name"))
-    cm = ComponentModel(spec=spec, path=path, md=md, vars=vars_, roles=roles, feedthrough=True, feedthrough_source="", step=macro_step, ratio=1)
+    cm = ComponentModel(spec=spec, path=path, md=md, vars=vars_, roles=roles, feedthrough=True, feedthrough_source="", step=macro_step, ratio=1,
+                        arrays=arrays)
     # units from the scenario
     for name, unit in spec.units.items():
         v = cm.lookup(name)
@@ -151,14 +163,37 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
             f"{where('fmu')}: {path.name} declares canHandleVariableCommunicationStepSize=\"false\" and step size {declared:g} s, "
             f"but it would be called with {cm.step:g} s; set the macro step or the component's 'step' to {declared:g} s",
         ))
+    fixed = getattr(cs, "fixedInternalStepSize", None)  # FMI 3.0
+    if fixed and not cs.canHandleVariableCommunicationStepSize and not is_multiple(cm.step, float(fixed)):
+        problems.append(Problem("error", f"{where('fmu')}: {path.name} declares fixedInternalStepSize {float(fixed):g} s and "
+                                f"canHandleVariableCommunicationStepSize=\"false\"; its step {cm.step:g} s is not a multiple of that"))
+    for finding in capability_findings(md):
+        problems.append(Problem("warning", f"{where('fmu')}: {path.name} {finding}"))
     return cm
 
 
+def array_problem(name: str, arrays: dict[str, str]) -> str | None:
+    """The message for a reference to an FMI 3.0 array variable or to one of its elements, else None."""
+    base = name.split("[", 1)[0]
+    if base not in arrays:
+        return None
+    return (f"variable '{base}' is an array ({arrays[base]}); uavcosim connects, faults, records and sets scalar "
+            f"variables only, so neither '{base}' nor its elements ('{base}[1]', ...) can be addressed")
+
+
 def _value_ok(v: Var, value: Any) -> bool:
-    if v.type == "Real":
+    if v.type in FLOAT_TYPES:
         return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if v.type in ("Integer", "Enumeration"):
-        return isinstance(value, int) and not isinstance(value, bool) or (isinstance(value, float) and value.is_integer())
+    if v.type in INTEGER_RANGES:
+        whole = isinstance(value, int) and not isinstance(value, bool) or (isinstance(value, float) and value.is_integer())
+        lo, hi = INTEGER_RANGES[v.type]
+        return whole and lo <= int(value) <= hi
+    if v.type == "Binary":  # FMI 3.0 Binary: hexadecimal text, as in modelDescription.xml
+        try:
+            bytes.fromhex(value)
+            return isinstance(value, str)
+        except (TypeError, ValueError):
+            return False
     if v.type == "Boolean":
         return isinstance(value, bool) or value in (0, 1)
     if v.type == "String":
@@ -227,7 +262,9 @@ class _Checker:
             return None  # the FMU could not be read: reported already
         v = cm.lookup(ref.variable)
         if v is None:
-            self.error(key, f"{cm.path.name} ('{cm.name}') has no {what} '{ref.variable}'{suggest(ref.variable, cm.names())}")
+            why = array_problem(cm.roles.get(ref.variable, ref.variable), cm.arrays)
+            self.error(key, f"{cm.path.name} ('{cm.name}') {why or f'has no {what} {ref.variable!r}'}"
+                       f"{'' if why else suggest(ref.variable, cm.names())}")
         return v
 
     def start_values(self) -> None:
@@ -249,7 +286,9 @@ class _Checker:
                     elif v.variability == "constant":
                         problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is a constant; it cannot be set"))
                     elif not _value_ok(v, value):
-                        problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is of type {v.type}, got {value!r}"))
+                        hint = f" in [{INTEGER_RANGES[v.type][0]}, {INTEGER_RANGES[v.type][1]}]" if v.type in INTEGER_RANGES else (
+                            " (hexadecimal text, e.g. \"0a0b\")" if v.type == "Binary" else "")
+                        problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is of type {v.type}{hint}, got {value!r}"))
 
     def connections(self) -> None:
         """Output to input, same type, compatible units, one source per input."""
@@ -265,7 +304,7 @@ class _Checker:
                 problems.append(Problem("error", f"{sc.where(*key)}: '{c.dst}' is not an input (causality '{vd.causality}'); a connection must go from an output to an input"))
             if vs is not None and vd is not None:
                 if vs.type != vd.type:
-                    problems.append(Problem("error", f"{sc.where(*key)}: type mismatch: '{c.src}' is {vs.type}, '{c.dst}' is {vd.type}"))
+                    self._type_finding(key, c, vs, vd)
                 if vs.unit and vd.unit and compare_units(vs.unit, vd.unit):
                     problems.append(Problem("error", f"{sc.where(*key)}: unit mismatch: '{c.src}' is in '{vs.unit}', '{c.dst}' is in '{vd.unit}' ({compare_units(vs.unit, vd.unit)})"))
                 if vs.type == vd.type == "String":
@@ -277,6 +316,17 @@ class _Checker:
             for v in cm.by_causality("input"):
                 if (name, v.name) not in driven:
                     problems.append(Problem("warning", f"{sc.where('components', name)}: input '{v.role}' is not connected; it keeps its start value ({v.start if v.start is not None else 'FMU default'})"))
+
+    def _type_finding(self, key: tuple, c, vs: Var, vd: Var) -> None:
+        """Different types at the two ends (FMI 2.0 and FMI 3.0, or two FMI 3.0 types): allowed
+        by kind and value range (fmi/types.py); a Float32 rounding is stated."""
+        ranges = [declared_range(v.type, v.min, v.max) if v.type in INTEGER_RANGES else None for v in (vs, vd)]
+        found = connection_finding(vs.type, vd.type, ranges[0], INTEGER_RANGES.get(vd.type))
+        if found is None:
+            return
+        severity, text = found
+        prefix = "type mismatch: " if severity == "error" else ""
+        self.problems.append(Problem(severity, f"{self.sc.where(*key)}: {prefix}'{c.src}' is {vs.type}, '{c.dst}' is {vd.type}: {text}"))
 
     def faults(self) -> None:
         """Each fault on the input end of a connection, on a Real signal."""
@@ -295,7 +345,7 @@ class _Checker:
                 cs = comps.get(conn.src.component)
                 if vs is not None and (conn.src.component != f.src.component or cs is None or cs.lookup(conn.src.variable) is not vs):
                     problems.append(Problem("error", f"{sc.where(*key)}: there is no connection '{f.target}'; '{f.dst}' is driven by '{conn.src}'"))
-            if vd.type != "Real":
+            if type_kind(vd.type) != "float":
                 problems.append(Problem("error", f"{sc.where(*key)}: faults act on Real signals; '{f.dst}' is {vd.type}"))
             cons = comps[f.dst.component]
             if f.type == "delay" and cons.ratio > 1:

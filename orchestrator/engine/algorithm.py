@@ -29,7 +29,9 @@ import time as _time
 
 import numpy as np
 
+from ..errors import RunError
 from ..fmi.instance import Instance
+from ..fmi.types import INTEGER_RANGES, declared_range, kind
 from ..system import System
 from .manipulators import Manipulators
 from .plan import Layout, Plan, group
@@ -73,14 +75,14 @@ def bind(system: System, layout: Layout, insts: dict[str, Instance], manipulator
         cp.c, cp.get_real = inst.c, inst.raw_get_real
         cp.b_set, cp.b_get, cp.b_step, cp.cv = inst.bare_set_real, inst.bare_get_real, inst.bare_do_step, inst.c_obj
         cp.H_c = ctypes.c_double(cp.H)
-        routs = [v for v in outs if v.type == "Real"]
-        rins = [v for v in ins if v.type == "Real"]
+        routs = [v for v in outs if group(v.type) == "Real"]
+        rins = [v for v in ins if group(v.type) == "Real"]
         olo = lo if cm.feedthrough else nlo
         cp.n_out, cp.out_vr, cp.out_buf = len(routs), _vrs(routs), view(olo, len(routs))
         cp.out_lo, cp.out_hi, cp.next_lo, cp.next_hi = lo, hi, nlo, nhi
         cp.n_in, cp.n_in_real, cp.in_vr, cp.in_buf = len(ins), len(rins), _vrs(rins), view(ilo, len(rins))
-        cp.io_out = _int_buffers(inst, outs, olo, "fmi2GetInteger", "fmi2GetBoolean")
-        cp.io_in = _int_buffers(inst, ins, ilo, "fmi2SetInteger", "fmi2SetBoolean")
+        cp.io_out = _io_buffers(inst, outs, olo, "get")
+        cp.io_in = _io_buffers(inst, ins, ilo, "set")
         _wire_inputs(cp, name, cm.ratio, ins, layout, manipulators)
         ex = layout.extra[name]
         cp.n_extra, cp.extra_vr = len(ex), _vrs(ex)
@@ -92,6 +94,16 @@ def bind(system: System, layout: Layout, insts: dict[str, Instance], manipulator
 
 def _vrs(variables) -> ctypes.Array:
     return (ctypes.c_uint * max(1, len(variables)))(*[v.vr for v in variables])
+
+
+def _io_buffers(inst: Instance, variables, base: int, direction: str) -> list[tuple]:
+    """The non-Real buffers of a component, chosen once here: an FMI 3.0 instance has one per type
+    (``typed_buffers``), an FMI 2.0 one an Integer and a Boolean buffer."""
+    typed = getattr(inst, "typed_buffers", None)
+    if typed is not None:
+        return typed(variables, base, direction)
+    names = ("fmi2GetInteger", "fmi2GetBoolean") if direction == "get" else ("fmi2SetInteger", "fmi2SetBoolean")
+    return _int_buffers(inst, variables, base, *names)
 
 
 def _int_buffers(inst: Instance, variables, base: int, int_fn: str, bool_fn: str) -> list[tuple]:
@@ -115,12 +127,35 @@ def _wire_inputs(cp: Slot, name: str, ratio: int, ins, layout: Layout, manipulat
         src.append(s)
         dst.append(d)
         apply = manipulators.on(name, v, ratio)
-        if apply is not None:
+        if apply is None:
+            apply = _range_guard(sname, sv, name, v)
+        if apply is not None:  # faults (Real inputs) and range guards (integer inputs) never meet
             faulted.append((d, s, apply))
     cp.in_vars = list(ins)
     cp.in_src = np.array(src, dtype=np.intp)
     cp.in_dst = np.array(dst, dtype=np.intp)
     cp.faulted = faulted
+
+
+def _range_guard(src_name: str, sv, dst_name: str, dv):
+    """For an integer connection whose source range does not fit the destination's (e.g. FMI 3.0
+    UInt32 -> FMI 2.0 Integer): a transform that passes each value and fails the run on one out of
+    range (instead of letting the C conversion wrap it). None when every source value fits."""
+    if kind(sv.type) != "integer" or kind(dv.type) != "integer":
+        return None
+    slo, shi = declared_range(sv.type, getattr(sv, "min", None), getattr(sv, "max", None))
+    dlo, dhi = INTEGER_RANGES[dv.type]
+    if dlo <= slo and shi <= dhi:
+        return None
+    label = f"{src_name}.{sv.role} -> {dst_name}.{dv.role}"
+
+    def guard(k, t, value):
+        if dlo <= value <= dhi:
+            return value
+        raise RunError(f"connection '{label}': value {value:.17g} at t = {t:.9g} s is outside the range of "
+                       f"{dst_name}.{dv.role} ({dv.type}: [{dlo}, {dhi}]); it cannot be passed on without wrapping")
+
+    return guard
 
 
 # --------------------------------------------------------------------------------------------
@@ -179,7 +214,7 @@ def initialise(system: System, plan: Plan, insts: dict[str, Instance], slots: di
         for v, s_, d in zip(cp.in_vars, cp.in_src, cp.in_dst):
             if producer[int(s_)] in done:
                 sig[d] = sig[s_]
-                value = float(sig[d]) if v.type == "Real" else (bool(sig[d]) if v.type == "Boolean" else int(sig[d]))
+                value = float(sig[d]) if kind(v.type) == "float" else (bool(sig[d]) if v.type == "Boolean" else int(sig[d]))
                 inst.set_value(v, value)
             else:
                 sig[d] = float(inst.get_value(v))

@@ -17,8 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import RunError
+from ..errors import RunError, Terminated
 from ..fmi.instance import Instance
+from ..fmi.instance3 import Instance3
+from ..fmi.model_description import is_fmi3
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from ..system import System
 from . import algorithm
@@ -29,7 +31,7 @@ from .plan import make_layout, make_plan, time_at
 
 @dataclass
 class ExecutionResult:
-    status: str  # complete | failed | diverged
+    status: str  # complete | failed | diverged | terminated
     message: str
     columns: list[str]
     data: np.ndarray
@@ -115,7 +117,8 @@ class Execution:
                 self.out_dir.mkdir(parents=True, exist_ok=True)
                 writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
             for name in sc.components:
-                insts[name] = Instance(self.system.components[name], self.logging_on)
+                cm = self.system.components[name]
+                insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)  # chosen once per component
             self._steps(insts, manipulators, writer, out, state)
         except (RunError, KeyboardInterrupt, Exception) as exc:
             reraise = self._on_error(exc, out)
@@ -180,7 +183,9 @@ class Execution:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
         recorder = self._recorder
         reraise = None
-        if isinstance(exc, RunError):
+        if isinstance(exc, Terminated):  # a component ended the simulation: rows up to that step, not a failure
+            out.status, out.message = "terminated", str(exc)
+        elif isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)
         else:
             out.status, out.message = "failed", f"interrupted: {type(exc).__name__}: {exc}"

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..errors import RunError
+from ..fmi.types import NUMERIC_TYPES, kind
 from ..system import System, Var
 
 
@@ -103,11 +104,14 @@ def init_order(names: list[str], conns: list[tuple[str, str, bool, str, int]]):
     return toposort(names, hard, soft)
 
 
-NUMERIC = ("Real", "Integer", "Enumeration", "Boolean")
+NUMERIC = NUMERIC_TYPES  # FMI 2.0 Real/Integer/Enumeration/Boolean and the FMI 3.0 numeric types
 
 
 def group(type_: str) -> str:
-    """Real | Integer (Integer and Enumeration travel as fmi2Integer) | Boolean."""
+    """Real (FMI 2.0 Real, FMI 3.0 Float64: the one fmi2SetReal/fmi3SetFloat64 buffer) | Integer
+    (Integer and Enumeration travel as fmi2Integer) | Boolean | an FMI 3.0 type (its own buffer)."""
+    if type_ == "Float64":
+        return "Real"
     return "Integer" if type_ in ("Integer", "Enumeration") else type_
 
 
@@ -141,8 +145,8 @@ def make_plan(system: System) -> Plan:
     for c in sc.connections:
         cs, vs = system.var(c.src)
         cd, vd = system.var(c.dst)
-        if vs.type not in NUMERIC or vd.type not in NUMERIC or group(vs.type) != group(vd.type):
-            raise RunError(f"{sc.where('connections', c.index)}: '{c}' connects {vs.type} to {vd.type}; the master connects Real, Integer/Enumeration and Boolean variables of the same kind")
+        if vs.type not in NUMERIC or vd.type not in NUMERIC or kind(vs.type) != kind(vd.type):
+            raise RunError(f"{sc.where('connections', c.index)}: '{c}' connects {vs.type} to {vd.type}; the master connects float, integer and Boolean variables of the same kind")
         conns.append((c, cs, vs, cd, vd))
     gs = [(cs.name, cd.name, cs.feedthrough, c.text.strip(), c.index) for c, cs, vs, cd, vd in conns]
     ini = [(cs.name, cd.name, cd.feedthrough, c.text.strip(), c.index) for c, cs, vs, cd, vd in conns]
@@ -191,7 +195,9 @@ class Layout:
     slow: list[tuple[str, str, Var]]  # (column, component, Var): read with a typed get per row
 
 
-_RANK = {"Real": 0, "Integer": 1, "Boolean": 2}
+# Real first, then each other type contiguous: one buffer per type and component
+_RANK = {"Real": 0, "Integer": 1, "Boolean": 2, "Float32": 3, "Int8": 4, "UInt8": 5, "Int16": 6, "UInt16": 7, "Int32": 8,
+         "UInt32": 9, "Int64": 10, "UInt64": 11}
 
 
 def make_layout(system: System, plan: Plan) -> Layout:
@@ -225,7 +231,7 @@ def make_layout(system: System, plan: Plan) -> Layout:
     resolved = [(col, *system.var(col)) for col in record_list(system, plan)]
     extra: dict[str, list[Var]] = {name: [] for name in sc.components}
     for _col, cm, v in resolved:  # recorded Real variables not in sig yet get "extra" slots
-        if v.type == "Real" and not any((cm.name, v.name, kind) in slot for kind in ("out", "in")) and v not in extra[cm.name]:
+        if group(v.type) == "Real" and not any((cm.name, v.name, kind) in slot for kind in ("out", "in")) and v not in extra[cm.name]:
             extra[cm.name].append(v)
     for name in sc.components:
         for v in extra[name]:

@@ -3,7 +3,7 @@
 Policy (one for every command: ``run``, ``validate``, ``info``, ``check``, SSP export):
 
 * refused (InputError): not an FMU archive (a ZIP with ``modelDescription.xml``) or extracted
-  FMU directory; XML that fmpy cannot read; not FMI 2.0; no Co-Simulation interface;
+  FMU directory; XML that fmpy cannot read; not FMI 2.0 or 3.0; no Co-Simulation interface;
 * read, with findings: departures from the standard that do not stop us from using the FMU
   (schema details, units without UnitDefinitions, Integer variables declared continuous, ...:
   common in exported FMUs). :func:`standard_findings` lists them (fmpy's validator);
@@ -39,11 +39,30 @@ def read_model_description(path: Path | str):
         md = fmpy_read(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
         raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from None
-    if not str(md.fmiVersion).startswith("2."):
-        raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 Co-Simulation FMUs are supported")
+    if not str(md.fmiVersion).startswith(("2.", "3.")):
+        raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 and FMI 3.0 Co-Simulation FMUs are supported")
     if md.coSimulation is None:
         raise InputError(f"{path}: the FMU does not support Co-Simulation (only Model Exchange); a Co-Simulation FMU is needed")
     return md
+
+
+def is_fmi3(md) -> bool:
+    return str(md.fmiVersion).startswith("3.")
+
+
+def capability_findings(md) -> list[str]:
+    """FMI 3.0 capabilities the master does not use, as warnings: it instantiates without event
+    mode and without early return, so an FMU that insists on either is refused when it does."""
+    if not is_fmi3(md):
+        return []
+    cs, found = md.coSimulation, []
+    if cs.hasEventMode:
+        found.append('declares hasEventMode="true": uavcosim instantiates it with eventModeUsed = false and refuses '
+                     "the run if the FMU then requires event mode (it fails to instantiate, or a step asks for event handling)")
+    if cs.canReturnEarlyAfterIntermediateUpdate or cs.mightReturnEarlyFromDoStep:
+        found.append("declares it may return early from fmi3DoStep: uavcosim instantiates it with earlyReturnAllowed = false "
+                     "and fails the run if a step returns early anyway")
+    return found
 
 
 def unit_of(v) -> str | None:

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="rebuild even FMUs whose sources have not changed")
     parser.add_argument("--no-thirdparty", action="store_true",
-                        help="skip the Simulink-style C twin (thirdparty/simulink_pd, built into DIR/thirdparty "
+                        help="skip the Simulink-style C twins (thirdparty/simulink_pd and its FMI 3.0 twin thirdparty/fmi3_pd, built into DIR/thirdparty "
                              "with the system C compiler when the source tree is present)")
 
 
@@ -42,16 +42,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+# the C twins of the PD controller: FMI 2.0 and FMI 3.0 (scenarios/thirdparty/ use both)
+THIRDPARTY_TWINS = (("simulink_pd", "PositionPD_slx"), ("fmi3_pd", "PositionPD_slx3"))
+
+
 def build_thirdparty(repo: Path, out_dir: Path, force: bool) -> None:
-    """The C twin is not part of the installed package: build it only from a source checkout."""
-    script = repo / "thirdparty" / "simulink_pd" / "build.py"
-    if not script.is_file():
-        return
-    cmd = [sys.executable, str(script), "--out", str(out_dir)] + (["--force"] if force else [])
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise UavcosimError(f"building the third-party C FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip() or proc.stdout.strip()}")
-    print(f"{'PositionPD_slx':<20} {'(C twin)':<10} {proc.stdout.strip() or out_dir}", flush=True)
+    """The C twins are not part of the installed package: build them only from a source checkout."""
+    for folder, name in THIRDPARTY_TWINS:
+        script = repo / "thirdparty" / folder / "build.py"
+        if not script.is_file():
+            continue
+        cmd = [sys.executable, str(script), "--out", str(out_dir)] + (["--force"] if force else [])
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise UavcosimError(f"building the third-party C FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip() or proc.stdout.strip()}")
+        print(f"{name:<20} {'(C twin)':<10} {proc.stdout.strip() or out_dir}", flush=True)
 
 
 def ensure_built(names, out_dir: Path, report: Callable[[str], None] | None = None) -> None:

@@ -24,8 +24,9 @@ from pathlib import Path
 from typing import Literal
 
 from .errors import InputError
-from .fmi.model_description import read_model_description, standard_findings, unit_of
+from .fmi.model_description import capability_findings, read_model_description, standard_findings, unit_of
 from .fmi.units import compare_units
+from .model import is_multiple
 from .problems import Problem, Severity
 
 ROLES_DIR = Path(__file__).resolve().parent / "roles"
@@ -236,9 +237,14 @@ def _check_capabilities(md, macro_step: float) -> list[Problem]:
     cs = md.coSimulation
     if cs is None:
         return [Problem("error", "the FMU has no Co-Simulation interface (Model Exchange only); "
-                        "uavcosim runs FMI 2.0 Co-Simulation FMUs", "interface")]
-    if not str(md.fmiVersion).startswith("2."):
-        problems.append(Problem("error", f"fmiVersion {md.fmiVersion!r}: uavcosim runs FMI 2.0 FMUs", "interface"))
+                        "uavcosim runs FMI 2.0 and 3.0 Co-Simulation FMUs", "interface")]
+    if not str(md.fmiVersion).startswith(("2.", "3.")):
+        problems.append(Problem("error", f"fmiVersion {md.fmiVersion!r}: uavcosim runs FMI 2.0 and 3.0 FMUs", "interface"))
+    problems += [Problem("warning", f"the FMU {f}", "capability") for f in capability_findings(md)]
+    fixed = getattr(cs, "fixedInternalStepSize", None)
+    if fixed and not cs.canHandleVariableCommunicationStepSize and not is_multiple(macro_step, float(fixed)):
+        problems.append(Problem("error", f"fixedInternalStepSize {float(fixed):g} s and canHandleVariableCommunicationStepSize=false: "
+                                f"the macro step {macro_step:g} s is not a multiple of it", "step"))
 
     step = getattr(md.defaultExperiment, "stepSize", None) if md.defaultExperiment is not None else None
     step = float(step) if step is not None else None
@@ -290,13 +296,14 @@ def check_fmu_files(path: str | os.PathLike, model_description) -> list[Problem]
     if cs is None:
         return []
     names = _listing(path)
-    want = f"binaries/{fmpy.platform}/{cs.modelIdentifier}{fmpy.sharedLibraryExtension}"
+    platform = fmpy.platform_tuple if str(model_description.fmiVersion).startswith("3.") else fmpy.platform  # x86_64-linux | linux64
+    want = f"binaries/{platform}/{cs.modelIdentifier}{fmpy.sharedLibraryExtension}"
     if want in names:
         return []
     sources = [f for bc in getattr(model_description, "buildConfigurations", []) or []
                for sfs in bc.sourceFileSets for f in sfs.sourceFiles]
     if sources and all(f"sources/{f}" in names for f in sources):
-        return [Problem("warning", f"no {fmpy.platform} binary ({want}); the FMU ships C sources, "
+        return [Problem("warning", f"no {platform} binary ({want}); the FMU ships C sources, "
                         f"compile them first (e.g. fmpy.util.compile_platform_binary)", "binary")]
     plats = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
     return [Problem("error", f"no binary for this platform: {want} is missing "
@@ -313,5 +320,5 @@ def check_fmu(
     """:func:`check_fmu_against_role` plus :func:`check_fmu_files` for the FMU at ``path``, plus
     its departures from the FMI standard as warnings (kind ``standard``)."""
     md = read_model_description(path)
-    standard = [Problem("warning", f"not FMI 2.0 conforming: {f}", "standard") for f in standard_findings(path)]
+    standard = [Problem("warning", f"not FMI {md.fmiVersion} conforming: {f}", "standard") for f in standard_findings(path)]
     return check_fmu_against_role(md, role, mapping, units, macro_step) + check_fmu_files(path, md) + standard

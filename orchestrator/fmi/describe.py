@@ -25,6 +25,11 @@ def describe(path: Path, show_all: bool = False) -> str:
         f"needsExecutionTool={str(cs.needsExecutionTool).lower()}",
         f"canBeInstantiatedOnlyOncePerProcess={str(cs.canBeInstantiatedOnlyOncePerProcess).lower()}",
     ]
+    if str(md.fmiVersion).startswith("3."):
+        flags += [f"fixedInternalStepSize={cs.fixedInternalStepSize or 'none'}",
+                  f"hasEventMode={str(cs.hasEventMode).lower()} (not used: instantiated with eventModeUsed=false)",
+                  f"canReturnEarlyAfterIntermediateUpdate={str(cs.canReturnEarlyAfterIntermediateUpdate).lower()} "
+                  "(not used: earlyReturnAllowed=false)"]
     lines.append("  co-sim       " + "\n               ".join(flags))
     de = md.defaultExperiment
     if de is not None:
@@ -39,7 +44,9 @@ def describe(path: Path, show_all: bool = False) -> str:
     header = ("name", "causality", "variability", "type", "unit", "start", "vr", "description")
     rows = [header]
     for v in shown:
-        rows.append((v.name, v.causality or "", v.variability or "", v.type or "", unit_of(v) or "", "" if v.start is None else str(v.start),
+        dims = getattr(v, "dimensions", None)  # FMI 3.0 arrays: Float64[3] (not addressable in scenarios)
+        type_ = f"{v.type}[{','.join(str(d.start or '?') for d in dims)}]" if dims else (v.type or "")
+        rows.append((v.name, v.causality or "", v.variability or "", type_, unit_of(v) or "", "" if v.start is None else str(v.start),
                      str(v.valueReference), (v.description or "")[:60]))
     widths = [max(len(r[i]) for r in rows) for i in range(len(header) - 1)]
     lines.append(f"  variables    ({len(shown)} of {len(md.modelVariables)})")

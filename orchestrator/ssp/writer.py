@@ -124,6 +124,13 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
     if out.suffix != ".ssp":
         raise InputError(f"{out}: the output file must end in .ssp")
     system = load_system(sc, fmu_dir)
+    fmi3 = [cm for cm in system.components.values() if str(cm.md.fmiVersion).startswith("3.")]
+    if fmi3:  # refused, not written: a package no SSP 1.0 importer we know could run
+        cm = fmi3[0]
+        raise InputError(f"{sc.where('components', cm.name, 'fmu')}: {cm.path.name} is an FMI 3.0 FMU; an SSP 1.0 package "
+                         "describes FMI 2.0 components (its connector types have no Float32 or Int8..UInt64, and the importers "
+                         "we export for, libcosim and Ecos, load FMI 2.0 only), so export-ssp does not include it. "
+                         "Run the scenario itself with `uavcosim run`")
     comps: dict[str, _Comp] = {}
     for name, cm in system.components.items():
         values = {cm.lookup(role).name: value for role, value in cm.spec.start_values().items()}

@@ -121,7 +121,7 @@ class RunResult:
     """The outcome of :func:`run_scenario`. ``metrics`` is the metrics.json document exactly as
     written; ``execution`` the engine's result (columns, data, fault events, profile)."""
 
-    status: Literal["complete", "failed", "diverged"]
+    status: Literal["complete", "failed", "diverged", "terminated"]
     message: str
     metrics: dict[str, Any]
     wall_time: float

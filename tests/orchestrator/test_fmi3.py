@@ -188,12 +188,14 @@ def test_an_fmu_that_returns_early_although_not_allowed_fails_the_run(scenario, 
 
 
 def test_a_failing_fmi3_do_step_fails_the_run_with_the_fmus_message_and_keeps_the_rows(scenario, tmp_path):
-    path = src_p3(scenario, ["src.y -> p3.f64_in"], "parameters = { fail_at = 0.02 }\n")
+    path = src_p3(scenario, ["src.y -> p3.f64_in", "src.y -> other.f64_in"],
+                  'parameters = { fail_at = 0.02 }\n[components.other]\nfmu = "{Passthrough3}"\nparameters = { fail_at = 0.03 }\n')
     out = tmp_path / "out"
     r = run(path, out)
     assert r.status == "failed"
     assert "component 'p3' (Passthrough3.fmu): fmi3DoStep(t = 0.02, h = 0.005) failed with status 3 (error) at t = 0.02 s" in r.message
-    assert "deliberate error at t = 0.02" in r.message
+    assert "p3: fmi3DoStep: deliberate error at t = 0.02" in r.message
+    assert "other" not in r.message  # each instance's log reaches its own logger only
     with open(out / "results.csv") as f:
         rows = [row for row in csv.reader(f) if row and not row[0].startswith("#")]
     assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015]
@@ -255,6 +257,8 @@ def test_info_check_and_export_ssp_accept_or_explain_fmi3(scenario, zoo3, tmp_pa
     swap = tomllib.loads((REPO / "scenarios/thirdparty/cas_nominal_simulink_pd.toml").read_text())["components"]["position"]
     problems = api.check_role(zoo3["PositionPD_slx3"], "position_controller", mapping=swap["variables"], units=swap["units"])
     assert [p for p in problems if p.severity == "error"] == []
+    array = api.check_role(zoo3["Passthrough3"], "position_controller", mapping={"phi": "f64_array_in"})
+    assert any("is an array (Float64[3]); expected a scalar" in p.message for p in array if p.severity == "error")
     path = torque(scenario, "TorquePass3", "tq")
     with pytest.raises(InputError, match="TorquePass3.fmu is an FMI 3.0 FMU; an SSP 1.0 package describes FMI 2.0 components"):
         api.export_ssp(path, tmp_path / "x.ssp")

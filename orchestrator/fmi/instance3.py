@@ -14,7 +14,7 @@ The engine is written in FMI 2.0 terms; here each of those entry points is an FM
   C buffer copied to/from the float64 signal vector, as the FMI 2.0 Integer/Boolean buffers are.
 
 These wrappers are chosen once, when the engine binds the component: the FMI 2.0 hot loop is
-unchanged. Uses fmpy's private ``_functions`` like the FMI 2.0 instance.
+unchanged. fmpy's private API stays in :mod:`.instance` (``Instance.bare``).
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RunError, Terminated
-from .instance import Instance, _bare, extracted
+from .instance import Instance, extracted
 
 # ctypes type of each FMI 3.0 type that travels through its own buffer (Float64 is the Real buffer)
 C_TYPES = {
@@ -106,23 +106,22 @@ class Instance3(Instance):
             self.call("fmi3SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
         self.c = self.fmu.component
         self.c_obj = ctypes.c_void_p(self.c)
-        f = self.fmu._functions
-        self.raw_set_real = self.bare_set_real = self._scalars(f["fmi3SetFloat64"])
-        self.raw_get_real = self.bare_get_real = self._scalars(f["fmi3GetFloat64"])
-        self.bare_do_step = self._do_step(f["fmi3DoStep"])
+        self.raw_set_real = self.bare_set_real = self._scalars("fmi3SetFloat64")
+        self.raw_get_real = self.bare_get_real = self._scalars("fmi3GetFloat64")
+        self.bare_do_step = self._do_step()
 
-    def _scalars(self, fn):
+    def _scalars(self, name: str):
         """An FMI 3.0 get/set of scalars with the FMI 2.0 signature (nValues = number of references)."""
-        bare = _bare(fn)
+        bare = self.bare(name)
 
         def call(c, vr, n, buf):
             return bare(c if isinstance(c, ctypes.c_void_p) else ctypes.c_void_p(c), vr, n, buf, n)
 
         return call
 
-    def _do_step(self, fn):
+    def _do_step(self):
         """``fmi3DoStep`` with the FMI 2.0 signature; its flags handled here (see the module doc)."""
-        bare = _bare(fn)
+        bare = self.bare("fmi3DoStep")
         event, term, early, last = ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double()
         pe, pt, pr, pl = ctypes.pointer(event), ctypes.pointer(term), ctypes.pointer(early), ctypes.pointer(last)
         no_set_state = ctypes.c_bool(True)
@@ -154,7 +153,7 @@ class Instance3(Instance):
             idx = [i for i, v in enumerate(variables) if v.type == type_]
             if idx:
                 buf = (ctype * len(idx))()
-                fn = self._scalars(self.fmu._functions[f"fmi3{direction.capitalize()}{type_}"])
+                fn = self._scalars(f"fmi3{direction.capitalize()}{type_}")
                 out.append((fn, (ctypes.c_uint * len(idx))(*[variables[i].vr for i in idx]), ctypes.c_size_t(len(idx)),
                             buf, np.ctypeslib.as_array(buf), base + idx[0], base + idx[-1] + 1))
         return out

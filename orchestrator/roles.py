@@ -173,7 +173,8 @@ def check_fmu_against_role(
             add("error", "type", f"{where} has type {var.type}; expected Real", variable=rv.name, fmu_variable=fname)
         elif getattr(var, "dimensions", None):  # FMI 3.0 arrays are not addressable (docs/scenario-format.md)
             add("error", "type", f"{where} is an array ({var.type}[{','.join(str(d.start) for d in var.dimensions)}]); "
-                "expected a scalar (uavcosim does not address array elements)", variable=rv.name, fmu_variable=fname)
+                "expected a scalar (a role check maps scalars only; a scenario can connect the elements, 'x[1]', ...)",
+                variable=rv.name, fmu_variable=fname)
         if var.causality != rv.causality:
             add("error", "causality", f"{where} has causality {var.causality!r}; expected {rv.causality!r}",
                 variable=rv.name, fmu_variable=fname)

@@ -58,7 +58,10 @@ class ComponentModel:
     feedthrough_source: str
     step: float  # the component's communication step
     ratio: int  # step / macro step
-    arrays: dict[str, str] = field(default_factory=dict)  # FMI 3.0 array variables (not addressable): name -> 'Float64[3]'
+    arrays: dict[str, str] = field(default_factory=dict)  # FMI 3.0 array variables: name -> 'Float64[3]'
+    # FMI 3.0 array elements 'a[i]' (1-D arrays of fixed size): their stand-in value reference ->
+    # (the array's value reference, 0-based index, element count); see fmi/instance3.py
+    elements: dict[int, tuple[int, int, int]] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -102,8 +105,9 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
     for role, fmu_name in spec.variables.items():
         rev[fmu_name] = role
     arrays: dict[str, str] = {}
+    elements: dict[int, tuple[int, int, int]] = {}
     for v in md.modelVariables:
-        if getattr(v, "dimensions", None):  # FMI 3.0 arrays: left out, refused by name (see array_problem)
+        if getattr(v, "dimensions", None):  # FMI 3.0 arrays: elements addressable as 'a[i]', or refused (array_problem)
             arrays[v.name] = f"{v.type}[{', '.join(str(d.start or '?') for d in v.dimensions)}]"
             continue
         vars_[v.name] = Var(
@@ -111,6 +115,7 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
             variability=v.variability, initial=v.initial, unit=unit_of(v), start=v.start, description=v.description,
             min=getattr(v, "min", None), max=getattr(v, "max", None),
         )
+    _add_array_elements(md, vars_, rev, elements)
     roles = dict(spec.variables)
     for role, fmu_name in spec.variables.items():
         if fmu_name not in vars_:
@@ -120,7 +125,7 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
         elif role in vars_ and role != fmu_name:
             problems.append(Problem("error", f"{where('variables', role)}: role name '{role}' is also the name of another FMU variable; choose a different role name"))
     cm = ComponentModel(spec=spec, path=path, md=md, vars=vars_, roles=roles, feedthrough=True, feedthrough_source="", step=macro_step, ratio=1,
-                        arrays=arrays)
+                        arrays=arrays, elements=elements)
     # units from the scenario
     for name, unit in spec.units.items():
         v = cm.lookup(name)
@@ -172,13 +177,54 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
     return cm
 
 
+def _add_array_elements(md, vars_: dict[str, Var], rev: dict[str, str], elements: dict) -> None:
+    """Each element of a 1-D fixed-size FMI 3.0 array as a scalar Var ``a[1]`` .. ``a[n]`` (FMI's
+    structured naming, 1-based) with a stand-in value reference from 2**32-1 downwards that no
+    variable of the FMU uses; the FMI 3.0 instance maps it back to (array, index)."""
+    used = {v.valueReference for v in md.modelVariables}
+    free = 2**32 - 1
+    for v in md.modelVariables:
+        n = fixed_size(v)
+        if n is None:
+            continue
+        starts = str(v.start).split() if v.start is not None else []
+        for i in range(n):
+            name = f"{v.name}[{i + 1}]"
+            if name in vars_:  # a scalar of that name exists: it wins, the element is not addressable
+                continue
+            while free in used:
+                free -= 1
+            used.add(free)
+            elements[free] = (v.valueReference, i, n)
+            start = starts[i] if len(starts) == n else (starts[0] if len(starts) == 1 else None)
+            vars_[name] = Var(name=name, role=rev.get(name, name), vr=free, type=v.type, causality=v.causality,
+                              variability=v.variability, initial=v.initial, unit=unit_of(v), start=start,
+                              description=v.description, min=getattr(v, "min", None), max=getattr(v, "max", None))
+
+
+def fixed_size(v) -> int | None:
+    """The element count of a 1-D FMI 3.0 array of fixed size, else None (scalars, n-D, sized by a parameter)."""
+    dims = getattr(v, "dimensions", None) or []
+    if len(dims) != 1 or dims[0].start is None or dims[0].valueReference is not None:
+        return None
+    try:
+        return int(dims[0].start)
+    except ValueError:
+        return None
+
+
 def array_problem(name: str, arrays: dict[str, str]) -> str | None:
-    """The message for a reference to an FMI 3.0 array variable or to one of its elements, else None."""
+    """The message for a reference to an FMI 3.0 array variable, or to an element that is not addressable, else None."""
     base = name.split("[", 1)[0]
     if base not in arrays:
         return None
-    return (f"variable '{base}' is an array ({arrays[base]}); uavcosim connects, faults, records and sets scalar "
-            f"variables only, so neither '{base}' nor its elements ('{base}[1]', ...) can be addressed")
+    shape = arrays[base]
+    if "," not in shape and "?" not in shape:
+        n = shape.split("[")[1].rstrip("]")
+        return (f"variable '{base}' is an array ({shape}); address its elements, '{base}[1]' .. '{base}[{n}]' "
+                f"(1-based), not the array{'' if name == base else f' (no element {name!r})'}")
+    return (f"variable '{base}' is an array ({shape}); uavcosim addresses the elements of one-dimensional arrays "
+            "of fixed size only, so neither it nor its elements can be used")
 
 
 def _value_ok(v: Var, value: Any) -> bool:

@@ -11,7 +11,11 @@ The engine is written in FMI 2.0 terms; here each of those entry points is an FM
   ``eventHandlingNeeded`` fails the run (the FMU was instantiated with ``earlyReturnAllowed`` and
   ``eventModeUsed`` false, so it must not do either);
 * :meth:`typed_buffers` gives each other FMI 3.0 type (Float32, Int8 .. UInt64, Boolean) its own
-  C buffer copied to/from the float64 signal vector, as the FMI 2.0 Integer/Boolean buffers are.
+  C buffer copied to/from the float64 signal vector, as the FMI 2.0 Integer/Boolean buffers are;
+* array elements ``a[i]`` reach the engine as scalars with stand-in value references
+  (:attr:`~uavcosim.system.ComponentModel.elements`): a call that names one gets or sets the
+  whole array (FMI 3.0 has no element access), the other elements from a copy of the values last
+  set (initially the start values). Only components with arrays take that path.
 
 These wrappers are chosen once, when the engine binds the component: the FMI 2.0 hot loop is
 unchanged. fmpy's private API stays in :mod:`.instance` (``Instance.bare``).
@@ -106,6 +110,8 @@ class Instance3(Instance):
             self.call("fmi3SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
         self.c = self.fmu.component
         self.c_obj = ctypes.c_void_p(self.c)
+        self._elements = dict(getattr(cm, "elements", {}))  # stand-in vr -> (array vr, index, count)
+        self._array_values = _array_starts(cm)  # array vr -> [values last set]
         self.raw_set_real = self.bare_set_real = self._scalars("fmi3SetFloat64")
         self.raw_get_real = self.bare_get_real = self._scalars("fmi3GetFloat64")
         self.bare_do_step = self._do_step()
@@ -115,9 +121,55 @@ class Instance3(Instance):
         bare = self.bare(name)
 
         def call(c, vr, n, buf):
+            if not isinstance(n, ctypes.c_size_t):  # a Python int (initialisation): passed as a size_t
+                n = ctypes.c_size_t(n)
             return bare(c if isinstance(c, ctypes.c_void_p) else ctypes.c_void_p(c), vr, n, buf, n)
 
-        return call
+        if not self._elements:
+            return call
+        plans: dict[int, tuple] = {}  # per value-reference array of the engine: which entries are elements
+        setting = name.startswith("fmi3Set")
+
+        def call_with_elements(c, vr, n, buf):
+            count = n.value if isinstance(n, ctypes.c_size_t) else int(n)
+            plan = plans.get(ctypes.addressof(vr))
+            if plan is None:
+                refs = list(vr[:count])
+                real = [i for i, r in enumerate(refs) if r not in self._elements]
+                plan = plans[ctypes.addressof(vr)] = (real, (ctypes.c_uint * max(1, len(real)))(*[refs[i] for i in real]),
+                                                      [(i, *self._elements[r]) for i, r in enumerate(refs) if r in self._elements])
+            real, real_vr, elems = plan
+            if len(real) == count:
+                return call(c, vr, n, buf)
+            return self._with_elements(call, bare, c, buf, real, real_vr, elems, setting)
+
+        return call_with_elements
+
+    def _with_elements(self, call, bare, c, buf, real, real_vr, elems, setting: bool) -> int:
+        """One engine call whose references include array elements: the scalars in one FMI call, each
+        array touched whole (``bare``: the FMI function itself). Returns the worst status."""
+        code = 0
+        tmp = (buf._type_ * max(1, len(real)))()
+        if setting:
+            for i, avr, j, _n in elems:
+                self._array_values[avr][j] = buf[i]
+        if real:
+            if setting:
+                tmp[:len(real)] = [buf[i] for i in real]
+            code = call(c, real_vr, ctypes.c_size_t(len(real)), tmp)
+            if not setting:
+                for k, i in enumerate(real):
+                    buf[i] = tmp[k]
+        cv = c if isinstance(c, ctypes.c_void_p) else ctypes.c_void_p(c)
+        for avr in dict.fromkeys(e[1] for e in elems):
+            n = len(self._array_values[avr])
+            values = (buf._type_ * n)(*self._array_values[avr]) if setting else (buf._type_ * n)()
+            code = max(code, bare(cv, (ctypes.c_uint * 1)(avr), ctypes.c_size_t(1), values, ctypes.c_size_t(n)))
+            if not setting:
+                for i, a, j, _n in elems:
+                    if a == avr:
+                        buf[i] = values[j]
+        return code
 
     def _do_step(self):
         """``fmi3DoStep`` with the FMI 2.0 signature; its flags handled here (see the module doc)."""
@@ -166,6 +218,12 @@ class Instance3(Instance):
     # -- start values and single reads (typed)
 
     def set_value(self, v, value: Any) -> None:
+        if v.vr in self._elements:  # an array element: the whole array, with this element changed
+            avr, j, _n = self._elements[v.vr]
+            self._array_values[avr][j] = _typed(v.type, value)
+            setter = getattr(self.fmu, f"set{v.type}")
+            self.call(f"fmi3Set{v.type}({v.name})", lambda: setter([avr], list(self._array_values[avr])))
+            return
         type_ = "Int64" if v.type == "Enumeration" else v.type
         if type_ == "Binary":
             value = bytes.fromhex(value) if isinstance(value, str) else bytes(value)
@@ -179,6 +237,28 @@ class Instance3(Instance):
         self.call(f"fmi3Set{type_}({v.name})", lambda: setter([v.vr], [value]))
 
     def get_value(self, v) -> Any:
+        if v.vr in self._elements:
+            avr, j, n = self._elements[v.vr]
+            getter = getattr(self.fmu, f"get{v.type}")
+            return self.call(f"fmi3Get{v.type}({v.name})", lambda: getter([avr], n))[j]
         type_ = "Int64" if v.type == "Enumeration" else v.type
         getter = getattr(self.fmu, f"get{type_}")
         return self.call(f"fmi3Get{type_}({v.name})", lambda: getter([v.vr]))[0]
+
+
+def _typed(type_: str, value: Any) -> Any:
+    if type_ in ("Float64", "Float32"):
+        return float(value)
+    if type_ == "Boolean":
+        return value.strip().lower() in ("true", "1") if isinstance(value, str) else bool(value)
+    return int(value)
+
+
+def _array_starts(cm) -> dict[int, list]:
+    """The start values of each array with addressable elements (0 / false where none is declared)."""
+    values: dict[int, list] = {}
+    by_vr = {v.vr: v for v in cm.vars.values()}
+    for evr, (avr, j, n) in getattr(cm, "elements", {}).items():
+        v = by_vr[evr]
+        values.setdefault(avr, [_typed(v.type, 0)] * n)[j] = _typed(v.type, v.start if v.start is not None else 0)
+    return values

@@ -215,13 +215,29 @@ def test_terminate_simulation_ends_the_run_as_terminated_with_exit_0(scenario, t
     assert "terminated" in capsys.readouterr().out
 
 
-def test_validate_suggests_the_fmi3_variable_meant_and_refuses_array_elements(scenario):
-    path = src_p3(scenario, ["src.y -> p3.f64_inn", "src.y -> p3.f64_array_in[1]"], '[record]\nadd = ["p3.f64_array_out"]\n')
+def test_validate_suggests_the_fmi3_variable_meant_and_explains_arrays(scenario):
+    path = src_p3(scenario, ["src.y -> p3.f64_inn", "src.y -> p3.f64_array_in[4]"], '[record]\nadd = ["p3.f64_array_out"]\n')
     found = messages(path)
     assert any("connections[0]" in m and "has no input 'f64_inn' (did you mean 'f64_in' or" in m for m in found), found
-    assert any("connections[1]" in m and "variable 'f64_array_in' is an array (Float64[3])" in m for m in found), found
-    assert any("record.add[0]" in m and "variable 'f64_array_out' is an array (Float64[3])" in m for m in found), found
+    assert any("connections[1]" in m and "variable 'f64_array_in' is an array (Float64[3]); address its elements, "
+               "'f64_array_in[1]' .. 'f64_array_in[3]' (1-based), not the array (no element 'f64_array_in[4]')" in m for m in found), found
+    assert any("record.add[0]" in m and "'f64_array_out' is an array (Float64[3]); address its elements" in m for m in found), found
     assert main(["validate", str(path)]) == 1
+
+
+def test_array_elements_are_addressable_in_connections_faults_records_and_set(scenario):
+    # element 2 driven (through a gain fault), element 3 set from the command line, element 1 at its start value
+    path = src_p3(scenario, ["src.y -> p3.f64_array_in[2]"],
+                  '[[faults]]\ntype = "gain"\ntarget = "src.y -> p3.f64_array_in[2]"\nk = 2.0\n'
+                  '[record]\nvariables = ["src.y", "p3.f64_array_in[2]", "p3.f64_array_out[1]", "p3.f64_array_out[3]"]\n'
+                  'add = ["p3.f64_array_out[2]"]\n')
+    r = run(path, overrides=["p3.f64_array_in[3]=7.5"])
+    assert r.status == "complete", r.message
+    y = r.column("src.y")[:-1]
+    assert list(y[:3]) == [0.0, 1.0, 2.0]
+    assert np.array_equal(r.column("p3.f64_array_in[2]")[:-1], 2 * y)
+    assert np.array_equal(r.column("p3.f64_array_out[2]")[:-1], 2 * y)  # the whole array crossed the FMU
+    assert set(r.column("p3.f64_array_out[1]")) == {0.0} and set(r.column("p3.f64_array_out[3]")) == {7.5}
 
 
 def test_string_binary_and_integer_parameters_set_from_the_command_line(scenario):

@@ -1,20 +1,12 @@
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
 if str(Path(__file__).parent) not in sys.path:
     sys.path.insert(0, str(Path(__file__).parent))
 
-
-def uavcosim(*args, cwd=ROOT, timeout=600):
-    """Run the CLI in a fresh process, as a user would; returns the CompletedProcess."""
-    env = dict(os.environ)
-    return subprocess.run([sys.executable, "-m", "uavcosim.cli", *map(str, args)], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+from _e2e import ROOT, uavcosim  # noqa: E402,F401  (ROOT re-exported for the fixtures below)
 
 
 def report(tmp_path_factory, *settings):

@@ -10,12 +10,11 @@ import zipfile
 
 import numpy as np
 import pytest
+from _e2e import ROOT, uavcosim
 
 from uavcosim.api import load_scenario, read_checkpoint, run_scenario
 from uavcosim.cmd_build import ensure_built
 from uavcosim.errors import InputError
-
-from conftest import ROOT, uavcosim
 
 FMU_DIR = ROOT / "build" / "fmus"
 CATALOGUE = ROOT / "scenarios" / "examples" / "fault_catalogue.toml"
@@ -144,6 +143,8 @@ def test_the_command_line_saves_resumes_and_refuses(tmp_path):
 
 def test_saving_with_an_fmu_that_cannot_serialise_its_state_is_an_input_error_naming_it(tmp_path):
     scenario = ROOT / "scenarios" / "thirdparty" / "cas_nominal_simulink_pd.toml"
+    built = uavcosim("build")  # the scenario names build/fmus/thirdparty/PositionPD_slx.fmu; a fresh clone has none
+    assert built.returncode == 0, built.stderr
     proc = uavcosim("run", scenario, "--stop-time", 1.0, "--out", tmp_path, "--no-plots", "--save-state-at", 0.5)
     assert proc.returncode == 2, proc.stderr
     assert "component 'position'" in proc.stderr and 'canSerializeFMUstate="false"' in proc.stderr, proc.stderr

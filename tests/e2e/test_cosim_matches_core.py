@@ -10,12 +10,11 @@ that row holds their value from the step before (docs/scenario-format.md, "What 
 """
 import numpy as np
 import pytest
+from _e2e import ROOT, uavcosim
 
 from uavcosim.results import read_results
 from uavcosim_fmus.core import params
 from uavcosim_fmus.core.reference_loop import LoopConfig, run
-
-from conftest import ROOT, uavcosim
 
 CASES = {  # scenario -> (scheme, effectiveness schedule)
     "nas_nominal": ("nas", ()),

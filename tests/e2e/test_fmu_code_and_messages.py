@@ -5,8 +5,7 @@ from __future__ import annotations
 import sys
 
 import pytest
-
-from conftest import ROOT, uavcosim
+from _e2e import ROOT, uavcosim
 
 FMU_TESTS = ROOT / "tests" / "fmus"
 

@@ -1,7 +1,7 @@
 """The physically consistent Mambo (I_R = 1.0209e-7, k_f = 4.72e-8) flies with the scaled gain."""
 import json
 
-from conftest import ROOT, uavcosim
+from _e2e import ROOT, uavcosim
 
 
 def test_consistent_mambo_flies_and_identifies_drag_and_disturbance_but_not_I_R(tmp_path):

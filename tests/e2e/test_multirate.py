@@ -1,9 +1,8 @@
 """Multi-rate on the real system: a 10 ms position controller in the 5 ms loop; a 7.5 ms one refused."""
 import numpy as np
+from _e2e import ROOT, uavcosim
 
 from uavcosim.results import read_results
-
-from conftest import ROOT, uavcosim
 
 SCENARIO = ROOT / "scenarios" / "examples" / "nas_nominal_pd_10ms.toml"
 

@@ -1,0 +1,194 @@
+"""Running a campaign on Dask distributed: the client side.
+
+Dask does the scheduling; this module only prepares the points, submits one task per missing
+point, journals each row as it arrives and builds the tables. ``workers=1`` runs one worker
+thread inside this process (the sandbox child still isolates the FMUs); more workers are
+processes of an embedded LocalCluster; ``scheduler`` uses an existing cluster instead.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from . import table
+from .prepare import Prepared, prepare
+from .progress import CampaignProgress
+from .spec import Campaign, Point, load_campaign
+from .worker import run_task
+
+STATE = "campaign.json"
+TABLE_EVERY_S = 30.0  # runs.parquet/csv are refreshed this often while running (the journal is per row)
+
+
+@dataclass
+class CampaignResult:
+    campaign: Campaign
+    out_dir: Path
+    rows: list[dict[str, Any]]
+    ran: int  # runs done by this invocation (the rest came from the journal)
+    wall_time_s: float
+    start_up_s: float  # cluster start and file shipping, before the first task could run
+    tables: tuple[Path, Path]
+    plots: list[Path] = field(default_factory=list)
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for r in self.rows:
+            out[r["status"]] = out.get(r["status"], 0) + 1
+        return out
+
+
+def default_workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _check_state(out_dir: Path, fingerprint: str, campaign: Campaign, n_points: int, resume: bool) -> None:
+    """Refuse to mix two campaigns in one folder, or to resume a campaign whose design or files changed."""
+    state_file = out_dir / STATE
+    done = len(list((out_dir / table.JOURNAL).glob("*.json"))) if (out_dir / table.JOURNAL).is_dir() else 0
+    if state_file.is_file():
+        state = json.loads(state_file.read_text(encoding="utf-8"))
+        if not resume and done:
+            raise InputError(f"{out_dir}: holds campaign '{state.get('name')}' with {done} of {state.get('points')} runs done; "
+                             "pass --resume to finish it, or --out for a new folder")
+        if resume and state.get("fingerprint") != fingerprint and done:
+            raise InputError(f"{out_dir}: --resume: the campaign there ({state.get('campaign')}) differs from {campaign.path} "
+                             "(its design, a scenario file or an FMU changed since it started); its rows would not be comparable. "
+                             "Use --out for a new folder")
+    elif done and not resume:
+        raise InputError(f"{out_dir}: has a journal of {done} runs but no {STATE}; pass --out for a new folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    state = {"name": campaign.name, "campaign": str(campaign.path), "fingerprint": fingerprint, "points": n_points,
+             "swept": campaign.swept}
+    tmp = out_dir / f".{STATE}.tmp"
+    tmp.write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, state_file)
+
+
+def _client(workers: int | None, scheduler: str | None):
+    """(client, cluster or None): an existing cluster, or an embedded one."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+    n = workers or default_workers()
+    # A worker that dies is a crashed row, never a silent re-run elsewhere (the sandbox makes this rare).
+    dask.config.set({"distributed.scheduler.allowed-failures": 0})
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _row(point: Point, prepared: Prepared, reply: dict[str, Any]) -> dict[str, Any]:
+    row: dict[str, Any] = {"run_id": point.run_id, "scenario": prepared.names[point.scenario]}
+    row.update(point.values)
+    for k in table.FIXED_AFTER:
+        row[k] = reply.get(k)
+    row["message"] = row["message"] or ""
+    row.update(reply.get("metrics") or {})
+    return row
+
+
+def _failure_reply(exc: BaseException) -> dict[str, Any]:
+    from distributed import KilledWorker
+
+    if isinstance(exc, KilledWorker):
+        return {"status": "crashed", "message": f"the Dask worker running this point died: {exc}"}
+    return {"status": "failed", "message": f"{type(exc).__name__}: {exc}"}
+
+
+def _keep_files(out_dir: Path, run_id: str, files: dict[str, bytes]) -> None:
+    d = out_dir / "runs" / run_id
+    d.mkdir(parents=True, exist_ok=True)
+    for name, data in files.items():
+        (d / name).write_bytes(data)
+
+
+def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers: int | None = None,
+                 scheduler: str | None = None, resume: bool = False, fmu_dir=None, show_progress: bool = True,
+                 make_plots: bool = True, stream=None) -> CampaignResult:
+    """Run every missing point of the campaign file at ``path``; return the full table's rows."""
+    from distributed import as_completed
+
+    stream = stream or sys.stderr
+    t_start = time.perf_counter()
+    campaign = load_campaign(path)
+    out_dir = Path(out_dir) if out_dir else Path("results") / "campaigns" / campaign.name
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers: expected a number >= 1, got {workers}")
+    prepared = prepare(campaign, fmu_dir)
+    fingerprint = campaign.fingerprint(prepared.fingerprint_extra())
+    _check_state(out_dir, fingerprint, campaign, len(prepared.points), resume)
+    done = table.read_journal(out_dir)
+    todo = [p for p in prepared.points if p.run_id not in done]
+    progress = CampaignProgress(campaign.name, len(prepared.points), [r["status"] for r in done.values()],
+                                stream=stream, enabled=show_progress)
+    if done and show_progress:
+        print(f"{campaign.name}: {len(done)} of {len(prepared.points)} runs already done in {out_dir}; running {len(todo)}",
+              file=stream)
+    start_up = 0.0
+    if todo:
+        client, cluster = _client(workers, scheduler)
+        try:
+            blobs = client.scatter(prepared.blobs, hash=True)
+            start_up = time.perf_counter() - t_start
+            session = uuid.uuid4().hex[:8]
+            keep = campaign.keep == "csv"
+            futures = {}
+            for p in todo:
+                sh = prepared.shipments[p.scenario]
+                needed = {h: blobs[h] for _, h in sh.files} | {h: blobs[h] for _, h, _ in sh.fmus}
+                fut = client.submit(run_task, {"overrides": p.overrides}, sh, needed, campaign.timeout, keep,
+                                    key=f"uavcosim-{campaign.name}-{p.run_id}-{session}", pure=False)
+                futures[fut] = p
+            last_table = time.perf_counter()
+            for fut in as_completed(list(futures)):
+                p = futures.pop(fut)
+                if fut.status == "error":
+                    reply = _failure_reply(fut.exception())
+                else:
+                    reply = fut.result()
+                fut.release()
+                if reply.get("files"):
+                    _keep_files(out_dir, p.run_id, reply.pop("files"))
+                row = _row(p, prepared, reply)
+                table.journal_row(out_dir, row)
+                done[p.run_id] = row
+                progress.update(row["status"])
+                if time.perf_counter() - last_table > TABLE_EVERY_S:
+                    table.write_tables(out_dir, list(done.values()), campaign.swept)
+                    last_table = time.perf_counter()
+        except BaseException:
+            progress.close()
+            table.write_tables(out_dir, list(done.values()), campaign.swept)
+            print(f"{campaign.name}: stopped with {len(done)} of {len(prepared.points)} runs done; "
+                  f"`uavcosim campaign {path} --out {out_dir} --resume` runs the rest", file=stream)
+            raise
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    progress.close()
+    rows = [done[p.run_id] for p in prepared.points]
+    tables = table.write_tables(out_dir, rows, campaign.swept)
+    result = CampaignResult(campaign, out_dir, rows, len(todo), time.perf_counter() - t_start, start_up, tables)
+    if make_plots and campaign.plots:
+        from .plots import plot_campaign
+
+        result.plots = plot_campaign(campaign, rows, out_dir)
+    return result

@@ -1,0 +1,143 @@
+"""A long-lived child process per worker thread that runs the points, so that a bad FMU cannot take
+the Dask worker down with it.
+
+Why a child and not the worker itself: an FMU is untrusted native code. A segfault inside the
+worker would kill it, and Dask would then reschedule the run elsewhere (``allowed-failures``, a
+setting of the scheduler, which on an existing cluster is not ours to change) - a silent retry.
+A hang inside a C call cannot be interrupted in-process at all. In a child, a crash is a
+return code (a ``crashed`` row) and a timeout is a SIGKILL (a ``timeout`` row); the worker
+carries on with a fresh child. The child lives for many runs, so imports and FMU extraction
+are paid once, not per run (see benchmarks/bench_campaign.py for the overhead), and it is
+replaced after ``MAX_RUNS`` runs so that memory stays bounded even if an FMU leaks.
+
+Protocol: pickled requests on the child's stdin, pickled replies on a duplicate of its original
+stdout; the child's fd 1 is pointed at its log file, so FMUs that print cannot corrupt it.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import select
+import signal
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+_LEN = struct.Struct("<Q")
+LOG_TAIL = 2000  # characters of the child's log quoted when it crashes
+
+
+def _send(f, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    f.write(_LEN.pack(len(data)) + data)
+    f.flush()
+
+
+def _read_exact(f, n: int) -> bytes:
+    buf = b""
+    while len(buf) < n:
+        chunk = f.read(n - len(buf))
+        if not chunk:
+            raise EOFError
+        buf += chunk
+    return buf
+
+
+def _recv(f) -> Any:
+    (n,) = _LEN.unpack(_read_exact(f, _LEN.size))
+    return pickle.loads(_read_exact(f, n))
+
+
+class Sandbox:
+    """Runs requests in a child process; ``run`` returns the reply or a crashed/timeout outcome."""
+
+    MAX_RUNS = 200
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = Path(log_dir)
+        self.proc: subprocess.Popen | None = None
+        self.runs = 0
+
+    def _start(self) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.log_path = self.log_dir / f"sandbox-{os.getpid()}-{time.monotonic_ns()}.log"
+        with open(self.log_path, "wb") as log:  # the child keeps its own copy of the descriptor
+            self.proc = subprocess.Popen([sys.executable, "-m", "uavcosim.campaign.sandbox"], stdin=subprocess.PIPE,
+                                         stdout=subprocess.PIPE, stderr=log, close_fds=True)
+        self.runs = 0
+
+    def close(self) -> None:
+        if self.proc is not None:
+            try:
+                self.proc.stdin.close()
+                self.proc.wait(timeout=5)
+            except (OSError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+            self.proc = None
+
+    def _kill(self) -> None:
+        if self.proc is not None:
+            self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+
+    def _log_tail(self) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+        return text[-LOG_TAIL:].strip()
+
+    def run(self, request: dict, timeout: float) -> dict:
+        """The child's reply, or ``{"status": "crashed"|"timeout", "message": ...}``."""
+        if self.proc is None or self.runs >= self.MAX_RUNS:
+            self.close()
+            self._start()
+        self.runs += 1
+        proc = self.proc
+        try:
+            _send(proc.stdin, request)
+            ready, _, _ = select.select([proc.stdout], [], [], timeout)
+            if not ready:
+                self._kill()
+                return {"status": "timeout", "message": f"no result within the per-run timeout of {timeout:g} s; the run was killed"}
+            return _recv(proc.stdout)
+        except (EOFError, BrokenPipeError, OSError):
+            code = proc.wait()
+            self.proc = None
+            how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exited with code {code}"
+            tail = self._log_tail()
+            return {"status": "crashed", "message": f"the process running the point {how}" + (f"; its last output:\n{tail}" if tail else "")}
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills this child when the worker dies (even by SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def main() -> None:  # pragma: no cover - runs in the child
+    _die_with_parent()
+    replies = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)  # anything printed (by us or an FMU) goes to the log, never into the replies
+    sys.stdout = sys.stderr
+    requests = sys.stdin.buffer
+    from .worker import execute
+
+    while True:
+        try:
+            req = _recv(requests)
+        except EOFError:
+            return
+        _send(replies, execute(req))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -86,7 +86,11 @@ def load_point(scenario: Path | str, overrides: dict[str, Any], *, label: str = 
             del prov[k]
         prov[path] = Path(f"{label} ({key} = {value!r})")
     sc, problems = parse_dict(doc, Path(scenario).resolve(), prov, files)
-    raise_if_errors(problems, f"{scenario}: invalid scenario at {label}")
+    try:
+        raise_if_errors(problems, f"{scenario}: invalid scenario")
+    except InputError as exc:
+        msg = str(exc)
+        raise InputError(msg if label in msg else f"{label}: {msg}") from None
     assert sc is not None
     return sc
 

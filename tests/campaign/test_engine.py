@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import REPO, uavcosim
 from uavcosim.campaign.engine import run_campaign
 from uavcosim.campaign.table import flatten

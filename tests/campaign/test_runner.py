@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import pytest
-
 from conftest import REPO
 from uavcosim.campaign import _runner
 from uavcosim.errors import InputError

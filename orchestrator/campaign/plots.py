@@ -52,7 +52,7 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
         if len(scen) * len(combos) > MAX_PANELS:
             continue  # too many facets to read; the table has it all
         fig, axes = plt.subplots(len(scen), len(combos), figsize=(4.2 * len(combos) + 1.2, 3.2 * len(scen) + 0.8),
-                                 squeeze=False)
+                                 squeeze=False, layout="constrained")
         xs = sorted(dict.fromkeys(r.get(p.x) for r in rows), key=_num)
         ys = sorted(dict.fromkeys(r.get(p.y) for r in rows), key=_num) if p.y else []
         vals = [_num(r.get(p.metric)) for r in rows if r["status"] == "complete"]
@@ -85,7 +85,8 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
                     v = _num(r.get(p.metric))
                     if r["status"] == "complete":
                         grid[yi, xi] = v
-                        ax.text(xi, yi, f"{v:.3g}", ha="center", va="center", fontsize=6, color="white")
+                        bright = vmax > vmin and (v - vmin) / (vmax - vmin) > 0.6  # viridis is light at the top
+                        ax.text(xi, yi, f"{v:.3g}", ha="center", va="center", fontsize=6, color="black" if bright else "white")
                     if r["status"] in MARK:
                         ax.text(xi, yi, MARK[r["status"]], ha="center", va="center", color="black", fontweight="bold")
                     elif r["status"] == "complete" and _outside(p, v):
@@ -99,7 +100,7 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
         if image is not None:
             fig.colorbar(image, ax=axes, shrink=0.8, label=p.metric)
         note = "" if p.within is None else f"; hatched: outside [{p.within[0]:g}, {p.within[1]:g}]"
-        fig.suptitle(f"{campaign.name}: {p.title}  (D diverged, F failed, T timeout, C crashed{note})", fontsize=9)
+        fig.suptitle(f"{campaign.name}: {p.title}\n(D diverged, F failed, T timeout, C crashed{note})", fontsize=9)
         path = Path(out_dir) / p.file
         fig.savefig(path, dpi=90)
         plt.close(fig)

@@ -8,7 +8,7 @@ A hang inside a C call cannot be interrupted in-process at all. In a child, a cr
 return code (a ``crashed`` row) and a timeout is a SIGKILL (a ``timeout`` row); the worker
 carries on with a fresh child. The child lives for many runs, so imports and FMU extraction
 are paid once, not per run (see benchmarks/bench_campaign.py for the overhead), and it is
-replaced after ``MAX_RUNS`` runs so that memory stays bounded even if an FMU leaks.
+replaced after ``max_runs`` runs so that memory stays bounded even if an FMU leaks.
 
 Protocol: pickled requests on the child's stdin, pickled replies on a duplicate of its original
 stdout; the child's fd 1 is pointed at its log file, so FMUs that print cannot corrupt it.
@@ -52,12 +52,14 @@ def _recv(f) -> Any:
 
 
 class Sandbox:
-    """Runs requests in a child process; ``run`` returns the reply or a crashed/timeout outcome."""
+    """Runs requests in a child process; ``run`` returns the reply or a crashed/timeout outcome.
 
-    MAX_RUNS = 200
+    ``max_runs`` (default ``$UAVCOSIM_SANDBOX_MAX_RUNS`` or 200; 0: never) replaces the child after
+    that many runs."""
 
-    def __init__(self, log_dir: Path):
+    def __init__(self, log_dir: Path, max_runs: int | None = None):
         self.log_dir = Path(log_dir)
+        self.max_runs = int(os.environ.get("UAVCOSIM_SANDBOX_MAX_RUNS", "200")) if max_runs is None else max_runs
         self.proc: subprocess.Popen | None = None
         self.runs = 0
 
@@ -94,7 +96,7 @@ class Sandbox:
 
     def run(self, request: dict, timeout: float) -> dict:
         """The child's reply, or ``{"status": "crashed"|"timeout", "message": ...}``."""
-        if self.proc is None or self.runs >= self.MAX_RUNS:
+        if self.proc is None or (self.max_runs and self.runs >= self.max_runs):
             self.close()
             self._start()
         self.runs += 1

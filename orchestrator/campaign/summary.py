@@ -9,6 +9,11 @@ def _in(row: dict, metric: str, within) -> bool:
     return row["status"] == "complete" and isinstance(v, (int, float)) and within[0] <= v <= within[1]
 
 
+def _one_line(message, width: int = 240) -> str:
+    text = " ".join(str(message or "").split())
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def summary(result) -> str:
     c, rows = result.campaign, result.rows
     counts = result.counts()
@@ -34,7 +39,7 @@ def summary(result) -> str:
         lines.append(f"within     {p.metric} in [{p.within[0]:g}, {p.within[1]:g}]: " + ", ".join(parts))
     bad = [r for r in rows if r["status"] in ("failed", "crashed", "timeout")]
     for r in bad[:5]:
-        lines.append(f"  {r['status']:8s} run {r['run_id']} ({r['scenario']}): {str(r['message']).splitlines()[0] if r['message'] else ''}")
+        lines.append(f"  {r['status']:8s} run {r['run_id']} ({r['scenario']}): {_one_line(r['message'])}")
     if len(bad) > 5:
         lines.append(f"  ... and {len(bad) - 5} more (see the table's 'message' column)")
     lines.append(f"table      {result.tables[0]} and {result.tables[1].name}")

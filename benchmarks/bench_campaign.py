@@ -1,0 +1,171 @@
+"""Campaign speed: the same runs with 1 and 2 workers and as a shell loop of `uavcosim run`;
+the campaign machinery's cost per run; memory per worker over many runs.
+
+    python benchmarks/bench_campaign.py [--runs 32] [--repeat 3] [--memory-runs 500] [--skip-loop]
+
+The campaign: scenarios/paper/nas_nominal.toml (30 s at 5 ms) with ``plant.m`` drawn for each run,
+so every run is a different point. Each campaign is timed from the shell as a user runs it
+(`uavcosim campaign ... --workers N`), start-up included: Python, the Dask cluster, validation of
+every point, shipping the FMUs. Medians of --repeat. The shell loop runs `uavcosim run --set
+plant.m=... --no-plots --quiet` once per point, one after another.
+
+Machinery per run, with one worker (runs one after another): on the worker, the task's time minus
+the run's own wall time (what metrics.json reports for a `uavcosim run`); end to end, the median
+interval between two finished rows (journal files' times: scheduling, shipping, the sandbox, the
+journal, everything but the fixed start-up) against the run's own time.
+
+Memory: a campaign of --memory-runs runs with 2 workers and the sandbox never replaced
+(UAVCOSIM_SANDBOX_MAX_RUNS=0), the RSS of each worker process and its sandbox child sampled
+once a second against the number of finished runs.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "scenarios" / "paper" / "nas_nominal.toml"
+
+
+def campaign_file(folder: Path, runs: int, seed: int) -> Path:
+    p = folder / f"bench_{runs}_{seed}.toml"
+    p.write_text(f'name = "bench"\nscenarios = ["{SCENARIO}"]\n[random]\nsamples = {runs}\nseed = {seed}\n'
+                 '"plant.m" = { uniform = [0.06, 0.065] }\n', encoding="utf-8")
+    return p
+
+
+def run_cli(args: list[str], env: dict | None = None) -> tuple[float, str]:
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "uavcosim.cli", *args], capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, **(env or {})}, check=False)
+    wall = time.perf_counter() - t
+    if proc.returncode != 0:
+        raise SystemExit(f"uavcosim {' '.join(args)} failed:\n{proc.stderr}")
+    return wall, proc.stdout
+
+
+def table(out: Path) -> list[dict]:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(out / "runs.parquet").to_pylist()
+
+
+def timed_campaign(folder: Path, runs: int, workers: int, seed: int) -> dict:
+    out = folder / f"out_{workers}_{seed}"
+    wall, stdout = run_cli(["campaign", str(campaign_file(folder, runs, seed)), "--out", str(out), "--workers", str(workers),
+                            "--no-plots"])
+    rows = table(out)
+    assert len(rows) == runs and all(r["status"] == "complete" for r in rows), [r["message"] for r in rows]
+    start_up = float(re.search(r"start-up ([0-9.]+) s", stdout).group(1))
+    done = sorted(p.stat().st_mtime for p in (out / "journal").glob("*.json"))
+    return {"wall": wall, "start_up": start_up, "rows": rows, "intervals": [b - a for a, b in itertools.pairwise(done)]}
+
+
+def rss_kb(pid: int) -> int:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def children(pid: int) -> list[int]:
+    out = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+def memory_run(folder: Path, runs: int) -> list[tuple[int, dict[int, int]]]:
+    """[(finished runs, {worker pid: RSS of worker + its sandbox in kB})] once a second."""
+    out = folder / "out_memory"
+    cmd = [sys.executable, "-m", "uavcosim.cli", "campaign", str(campaign_file(folder, runs, 99)), "--out", str(out),
+           "--workers", "2", "--no-plots", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "UAVCOSIM_SANDBOX_MAX_RUNS": "0"})
+    samples = []
+    while proc.poll() is None:
+        time.sleep(1.0)
+        done = len(list((out / "journal").glob("*.json"))) if (out / "journal").is_dir() else 0
+        per_worker = {}
+        # the client's children: Dask's worker processes (spawned; a helper process may be among them)
+        for w in children(proc.pid):
+            sandboxes = [c for c in children(w) if "uavcosim.campaign.sandbox" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
+            if sandboxes:
+                per_worker[w] = rss_kb(w) + sum(rss_kb(s) for s in sandboxes)
+        if per_worker:
+            samples.append((done, per_worker))
+    if proc.returncode != 0:
+        raise SystemExit("the memory campaign failed")
+    return samples
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=32)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--memory-runs", type=int, default=500, help="0 skips the memory measurement")
+    ap.add_argument("--skip-loop", action="store_true", help="skip the shell loop of `uavcosim run`")
+    args = ap.parse_args(argv)
+    run_cli(["build"])  # so that no timing below includes building the FMUs
+    with tempfile.TemporaryDirectory(prefix="bench_campaign_") as tmp:
+        folder = Path(tmp)
+        res = {1: [], 2: []}
+        for rep in range(args.repeat):
+            for w in (1, 2):  # interleaved, so slow phases of a shared machine hit both
+                res[w].append(timed_campaign(folder, args.runs, w, seed=rep))
+        sim = 30.0 * args.runs
+        t1 = statistics.median(r["wall"] for r in res[1])
+        t2 = statistics.median(r["wall"] for r in res[2])
+        print(f"campaign        {args.runs} runs of {SCENARIO.name} (30 s at 5 ms each), median of {args.repeat}, start-up included")
+        for w, t in ((1, t1), (2, t2)):
+            walls = ", ".join(f"{r['wall']:.1f}" for r in res[w])
+            print(f"  {w} worker{'s' if w > 1 else ' '}     {t:6.1f} s  ({walls})  {args.runs / t:.2f} runs/s, {sim / t:.0f} simulated s/s"
+                  f"; start-up {statistics.median(r['start_up'] for r in res[w]):.1f} s")
+        print(f"  speed-up      {t1 / t2:.2f}x with 2 workers vs 1")
+        if not args.skip_loop:
+            ms = [r["plant.m"] for r in res[1][0]["rows"]]
+            t = time.perf_counter()
+            for i, m in enumerate(ms):
+                run_cli(["run", str(SCENARIO), "--set", f"plant.m={m!r}", "--out", str(folder / "loop" / str(i)), "--quiet", "--no-plots"])
+            tl = time.perf_counter() - t
+            print(f"  shell loop    {tl:6.1f} s  {args.runs / tl:.2f} runs/s, {sim / tl:.0f} simulated s/s "
+                  f"(uavcosim run ... --no-plots, one after another; x{tl / t1:.2f} the 1-worker campaign's time)")
+        one = [r for rep in res[1] for r in rep["rows"]]
+        run_wall = statistics.median(r["wall_time_s"] for r in one)
+        task_over = statistics.median(r["task_time_s"] - r["wall_time_s"] for r in one)
+        e2e = statistics.median(i for rep in res[1] for i in rep["intervals"])
+        first = statistics.median(rep["rows"][0]["task_time_s"] - rep["rows"][0]["wall_time_s"] for rep in res[1])
+        print(f"machinery       per run on the worker: {1e3 * task_over:.1f} ms = {100 * task_over / run_wall:.1f} % of the run's own "
+              f"{run_wall:.3f} s (median over {len(one)} runs; the first run of a sandbox adds {first:.2f} s: its start)")
+        print(f"                end to end, 1 worker: {e2e:.3f} s between finished rows = {100 * (e2e - run_wall) / run_wall:+.1f} % "
+              f"against the run's own time")
+        if args.memory_runs:
+            samples = memory_run(folder, args.memory_runs)
+            pids = sorted({p for _, s in samples for p in s})
+            print(f"memory          {args.memory_runs} runs, 2 workers, sandbox never replaced: RSS (worker + sandbox) per worker")
+            marks = [s for s in samples if s[0] > 0]
+            for pid in pids:
+                series = [(d, s[pid]) for d, s in marks if pid in s]
+                if len(series) < 3:
+                    continue
+                first, mid, last = series[0], series[len(series) // 2], series[-1]
+                print(f"  worker {pid}: {first[1] / 1024:.0f} MB after {first[0]} runs, {mid[1] / 1024:.0f} MB after {mid[0]}, "
+                      f"{last[1] / 1024:.0f} MB after {last[0]} (max {max(v for _, v in series) / 1024:.0f} MB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -88,9 +88,9 @@ def _client(workers: int | None, scheduler: str | None):
             raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     n = workers or default_workers()
     # A worker that dies is a crashed row, never a silent re-run elsewhere (the sandbox makes this rare).
-    dask.config.set({"distributed.scheduler.allowed-failures": 0})
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
+                               silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 

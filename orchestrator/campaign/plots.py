@@ -22,6 +22,17 @@ def _num(v) -> float:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else math.nan
 
 
+def _order(v):
+    """Sort key for axis values: numbers by value, then anything else (booleans, strings) by text."""
+    n = _num(v)
+    return (0, n, "") if not math.isnan(n) else (1, 0.0, str(v))
+
+
+def _tick(v) -> str:
+    n = _num(v)
+    return f"{n:g}" if not math.isnan(n) else str(v)
+
+
 def _label(key: str, v) -> str:
     """A short facet label: ``faults.effectiveness_q.events[0].active`` -> ``effectiveness_q.active``."""
     short = re.sub(r"\.events\[\d+\]", "", key.removeprefix("faults."))
@@ -53,8 +64,8 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
             continue  # too many facets to read; the table has it all
         fig, axes = plt.subplots(len(scen), len(combos), figsize=(4.2 * len(combos) + 1.2, 3.2 * len(scen) + 0.8),
                                  squeeze=False, layout="constrained")
-        xs = sorted(dict.fromkeys(r.get(p.x) for r in rows), key=_num)
-        ys = sorted(dict.fromkeys(r.get(p.y) for r in rows), key=_num) if p.y else []
+        xs = sorted(dict.fromkeys(r.get(p.x) for r in rows), key=_order)
+        ys = sorted(dict.fromkeys(r.get(p.y) for r in rows), key=_order) if p.y else []
         vals = [_num(r.get(p.metric)) for r in rows if r["status"] == "complete"]
         finite = [v for v in vals if not math.isnan(v)]
         # robust colour range: one wild point must not wash out the map (values beyond saturate)
@@ -66,13 +77,15 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
                 mine = [r for r in rows if r["scenario"] == s and all(r.get(k) == v for k, v in zip(other, combo))]
                 ax.set_title("\n".join([s] + [", ".join(_label(k, v) for k, v in zip(other, combo))]), fontsize=8)
                 if p.y is None:
-                    pts = sorted(mine, key=lambda r: _num(r.get(p.x)))
-                    ax.plot([_num(r.get(p.x)) for r in pts], [_num(r.get(p.metric)) if r["status"] == "complete" else math.nan for r in pts],
+                    pts = sorted(mine, key=lambda r: _order(r.get(p.x)))
+                    at = [xs.index(r.get(p.x)) for r in pts]  # positions, so that booleans and strings work too
+                    ax.plot(at, [_num(r.get(p.metric)) if r["status"] == "complete" else math.nan for r in pts],
                             "o-", markersize=3)
-                    for r in pts:
+                    for xi, r in zip(at, pts):
                         if r["status"] in MARK:
-                            ax.annotate(MARK[r["status"]], (_num(r.get(p.x)), 0), xycoords=("data", "axes fraction"),
+                            ax.annotate(MARK[r["status"]], (xi, 0), xycoords=("data", "axes fraction"),
                                         color="tab:red", ha="center", va="bottom", fontweight="bold")
+                    ax.set_xticks(range(len(xs)), [_tick(x) for x in xs], fontsize=7)
                     if p.within:
                         ax.axhspan(p.within[0], p.within[1], color="tab:green", alpha=0.1)
                     ax.set_xlabel(p.x, fontsize=7)
@@ -93,8 +106,8 @@ def plot_campaign(campaign: Campaign, rows: list[dict], out_dir: Path) -> list[P
                         ax.add_patch(plt.Rectangle((xi - 0.5, yi - 0.5), 1, 1, fill=False, hatch="///", edgecolor="white", linewidth=0))
                 image = ax.imshow(grid, origin="lower", aspect="auto", vmin=vmin, vmax=vmax, cmap="viridis")
                 ax.set_facecolor("0.85")
-                ax.set_xticks(range(len(xs)), [f"{_num(x):g}" for x in xs], fontsize=7)
-                ax.set_yticks(range(len(ys)), [f"{_num(y):g}" for y in ys], fontsize=7)
+                ax.set_xticks(range(len(xs)), [_tick(x) for x in xs], fontsize=7)
+                ax.set_yticks(range(len(ys)), [_tick(y) for y in ys], fontsize=7)
                 ax.set_xlabel(p.x, fontsize=7)
                 ax.set_ylabel(p.y, fontsize=7)
         if image is not None:

@@ -73,13 +73,11 @@ def _check_signature(point: Point) -> tuple:
 
 def prepare(campaign: Campaign, fmu_dir=None) -> Prepared:
     """Build the components, validate every point (all problems, not the first), pack the files."""
-    blobs: dict[str, bytes] = {}
-    names, shipments = [], []
+    names, bases = [], []
     for path in campaign.scenarios:
         sc = _runner.load_point(path, dict(campaign.fixed), label=str(campaign.path))
-        fmus = _runner.build_components(sc, fmu_dir)
+        bases.append((sc, _runner.build_components(sc, fmu_dir)))
         names.append(sc.name)
-        shipments.append(_ship(sc, fmus, blobs))
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         raise InputError(f"{campaign.path}: scenarios: two scenarios have the name {', '.join(dup)}; "
@@ -110,6 +108,8 @@ def prepare(campaign: Campaign, fmu_dir=None) -> Prepared:
             lines.append(f"  - ... and {len(problems) - MAX_LISTED} more distinct problems")
         raise InputError(f"{campaign.path}: {sum(map(len, problems.values()))} of {len(points)} points are invalid; "
                          "nothing was run:\n" + "\n".join(lines))
+    blobs: dict[str, bytes] = {}
+    shipments = [_ship(sc, fmus, blobs) for sc, fmus in bases]  # every file exists: the checks above read them
     return Prepared(points, names, shipments, blobs)
 
 

@@ -22,12 +22,12 @@ import signal
 import struct
 import subprocess
 import sys
-import time
+import tempfile
 from pathlib import Path
 from typing import Any
 
 _LEN = struct.Struct("<Q")
-LOG_TAIL = 2000  # characters of the child's log quoted when it crashes
+LOG_TAIL = 2000  # bytes of the child's log quoted when it crashes
 
 
 def _send(f, obj: Any) -> None:
@@ -64,11 +64,12 @@ class Sandbox:
         self.runs = 0
 
     def _start(self) -> None:
+        # The child's output goes to an unnamed temporary file: this side keeps a descriptor to quote
+        # its end after a crash, and the file vanishes with the last process holding it.
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        self.log_path = self.log_dir / f"sandbox-{os.getpid()}-{time.monotonic_ns()}.log"
-        with open(self.log_path, "wb") as log:  # the child keeps its own copy of the descriptor
-            self.proc = subprocess.Popen([sys.executable, "-m", "uavcosim.campaign.sandbox"], stdin=subprocess.PIPE,
-                                         stdout=subprocess.PIPE, stderr=log, close_fds=True)
+        self.log = tempfile.TemporaryFile(dir=self.log_dir)  # noqa: SIM115 - lives as long as the child
+        self.proc = subprocess.Popen([sys.executable, "-m", "uavcosim.campaign.sandbox"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=self.log, close_fds=True)
         self.runs = 0
 
     def close(self) -> None:
@@ -79,20 +80,23 @@ class Sandbox:
             except (OSError, subprocess.TimeoutExpired):
                 self.proc.kill()
                 self.proc.wait()
-            self.proc = None
+            self._gone()
 
     def _kill(self) -> None:
         if self.proc is not None:
             self.proc.kill()
             self.proc.wait()
-            self.proc = None
+            self._gone()
+
+    def _gone(self) -> None:
+        """The child has exited: forget it and its output (a crash's message has quoted it already)."""
+        self.proc = None
+        self.log.close()
 
     def _log_tail(self) -> str:
-        try:
-            text = self.log_path.read_text(errors="replace")
-        except OSError:
-            return ""
-        return text[-LOG_TAIL:].strip()
+        fd = self.log.fileno()
+        size = os.fstat(fd).st_size
+        return os.pread(fd, LOG_TAIL, max(0, size - LOG_TAIL)).decode(errors="replace").strip()
 
     def run(self, request: dict, timeout: float) -> dict:
         """The child's reply, or ``{"status": "crashed"|"timeout", "message": ...}``."""
@@ -110,9 +114,9 @@ class Sandbox:
             return _recv(proc.stdout)
         except (EOFError, BrokenPipeError, OSError):
             code = proc.wait()
-            self.proc = None
             how = f"killed by {signal.Signals(-code).name}" if code < 0 else f"exited with code {code}"
             tail = self._log_tail()
+            self._gone()
             return {"status": "crashed", "message": f"the process running the point {how}" + (f"; its last output:\n{tail}" if tail else "")}
 
 
@@ -127,6 +131,9 @@ def _die_with_parent() -> None:
 
 def main() -> None:  # pragma: no cover - runs in the child
     _die_with_parent()
+    # Ctrl-C at the terminal reaches the whole process group; the campaign decides what it means,
+    # and a run cut short here must not come back as a 'crashed' row
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     replies = os.fdopen(os.dup(1), "wb")
     os.dup2(2, 1)  # anything printed (by us or an FMU) goes to the log, never into the replies
     sys.stdout = sys.stderr
@@ -136,7 +143,7 @@ def main() -> None:  # pragma: no cover - runs in the child
     while True:
         try:
             req = _recv(requests)
-        except EOFError:
+        except EOFError:  # the worker closed us, or went away
             return
         _send(replies, execute(req))
 

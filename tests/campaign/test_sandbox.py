@@ -17,6 +17,7 @@ def test_segfault_is_crashed_row_and_hang_is_timeout_row(write_campaign, crashy_
     assert by_mode[0]["status"] == "complete" and by_mode[0]["final.crashy.y"] == 1.0
     assert by_mode[1]["status"] == "crashed"
     assert "SIGSEGV" in by_mode[1]["message"]
+    assert "crashy: writing through NULL at t = 0" in by_mode[1]["message"]  # the child's last output is quoted
     assert by_mode[2]["status"] == "timeout"
     assert "3 s" in by_mode[2]["message"]
     assert len(res.rows) == 3 and res.ran == 3

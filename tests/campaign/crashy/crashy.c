@@ -3,6 +3,7 @@
  * 2 never returns from fmi2DoStep (a hang). Parameter `sleep_s`: wall-clock seconds per step, so
  * that a test can interrupt a campaign part-way. Real vr 0 = y (output), 1 = sleep_s; Integer vr 0 = mode. */
 #define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -70,7 +71,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     Crashy *s = c;
     (void)noSetPrior;
-    if (s->mode == 1) { volatile int *p = NULL; *p = 1; }
+    if (s->mode == 1) { volatile int *p = NULL; fprintf(stderr, "crashy: writing through NULL at t = %g\n", t); *p = 1; }
     if (s->mode == 2) { for (;;) { struct timespec ts = {1, 0}; nanosleep(&ts, NULL); } }
     if (s->sleep_s > 0) { struct timespec ts = {(time_t)s->sleep_s, (long)((s->sleep_s - (time_t)s->sleep_s) * 1e9)}; nanosleep(&ts, NULL); }
     s->t = t + h;

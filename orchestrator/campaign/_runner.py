@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..scenario import Scenario, load_merged, parse_dict, raise_if_errors, suggest
+from ..scenario import Problem, Scenario, load_merged, parse_dict, raise_if_errors, suggest
 
 _FAULT_KEY = re.compile(r"^faults\.(?P<name>.+?)(?:\.events\[(?P<i>\d+)\])?\.(?P<param>[A-Za-z_][A-Za-z0-9_]*)$")
 
@@ -77,20 +77,19 @@ def load_point(scenario: Path | str, overrides: dict[str, Any], *, label: str = 
     where the overriding values came from (e.g. the campaign file)."""
     doc, prov, files = load_merged(Path(scenario))
     doc = copy.deepcopy(doc)
+    problems = []
     for key, value in overrides.items():
         try:
             path = _apply_to_document(doc, key, value)
         except InputError as exc:
-            raise InputError(f"{label}: {exc}") from None
+            problems.append(Problem("error", f"{label}: {exc}"))
+            continue
         for k in [k for k in prov if k[: len(path)] == path]:
             del prov[k]
         prov[path] = Path(f"{label} ({key} = {value!r})")
-    sc, problems = parse_dict(doc, Path(scenario).resolve(), prov, files)
-    try:
-        raise_if_errors(problems, f"{scenario}: invalid scenario")
-    except InputError as exc:
-        msg = str(exc)
-        raise InputError(msg if label in msg else f"{label}: {msg}") from None
+    sc, parsed = parse_dict(doc, Path(scenario).resolve(), prov, files)
+    problems += [Problem(p.severity, p.message if label in p.message else f"{label}: {p.message}") for p in parsed]
+    raise_if_errors(problems, f"{scenario}: invalid scenario")
     assert sc is not None
     return sc
 

@@ -113,3 +113,18 @@ def test_a_finished_folder_is_not_overwritten_without_resume(write_campaign, cra
     assert (tmp_path / "out" / "runs" / "00000" / "results.csv").is_file()  # keep = "csv"
     with pytest.raises(InputError, match="--resume"):
         run_campaign(camp, tmp_path / "out", workers=1, show_progress=False)
+
+
+def test_a_dead_worker_is_a_crashed_row_and_other_errors_a_failed_row():
+    from distributed import KilledWorker
+
+    from uavcosim.campaign.engine import _failure_reply
+
+    class Killed(KilledWorker):  # what the scheduler raises when the worker running a task died
+        def __init__(self):
+            Exception.__init__(self, "worker tcp://127.0.0.1:1234 died running uavcosim-x-00003")
+
+    r = _failure_reply(Killed())
+    assert r["status"] == "crashed" and "tcp://127.0.0.1:1234 died" in r["message"]
+    r = _failure_reply(RuntimeError("lost"))
+    assert r == {"status": "failed", "message": "RuntimeError: lost"}

@@ -116,15 +116,14 @@ def test_a_finished_folder_is_not_overwritten_without_resume(write_campaign, cra
 
 
 def test_a_dead_worker_is_a_crashed_row_and_other_errors_a_failed_row():
-    from distributed import KilledWorker
+    from types import SimpleNamespace
 
+    from distributed import KilledWorker
     from uavcosim.campaign.engine import _failure_reply
 
-    class Killed(KilledWorker):  # what the scheduler raises when the worker running a task died
-        def __init__(self):
-            Exception.__init__(self, "worker tcp://127.0.0.1:1234 died running uavcosim-x-00003")
-
-    r = _failure_reply(Killed())
-    assert r["status"] == "crashed" and "tcp://127.0.0.1:1234 died" in r["message"]
+    # as the scheduler raises it when the worker running a task died (allowed-failures 0)
+    killed = KilledWorker("uavcosim-x-00003", SimpleNamespace(address="tcp://127.0.0.1:1234"), 0)
+    r = _failure_reply(killed)
+    assert r["status"] == "crashed" and "tcp://127.0.0.1:1234" in r["message"]
     r = _failure_reply(RuntimeError("lost"))
     assert r == {"status": "failed", "message": "RuntimeError: lost"}

@@ -14,9 +14,9 @@ the run's own wall time (what metrics.json reports for a `uavcosim run`); end to
 interval between two finished rows (journal files' times: scheduling, shipping, the sandbox, the
 journal, everything but the fixed start-up) against the run's own time.
 
-Memory: a campaign of --memory-runs runs with 2 workers and the sandbox never replaced
-(UAVCOSIM_SANDBOX_MAX_RUNS=0), the RSS of each worker process and its sandbox child sampled
-once a second against the number of finished runs.
+Memory: a campaign of --memory-runs runs with 2 workers and the sandbox never replaced (unless
+--sandbox-max-runs; UAVCOSIM_SANDBOX_MAX_RUNS), the RSS of each worker process and of its sandbox
+child sampled once a second against the number of finished runs.
 """
 from __future__ import annotations
 
@@ -89,12 +89,12 @@ def children(pid: int) -> list[int]:
     return out
 
 
-def memory_run(folder: Path, runs: int) -> list[tuple[int, dict[int, int]]]:
-    """[(finished runs, {worker pid: RSS of worker + its sandbox in kB})] once a second."""
-    out = folder / "out_memory"
+def memory_run(folder: Path, runs: int, max_runs: int) -> list[tuple[int, dict[int, tuple[int, int]]]]:
+    """[(finished runs, {worker pid: (RSS of the worker, RSS of its sandbox) in kB})] once a second."""
+    out = folder / f"out_memory_{max_runs}"
     cmd = [sys.executable, "-m", "uavcosim.cli", "campaign", str(campaign_file(folder, runs, 99)), "--out", str(out),
            "--workers", "2", "--no-plots", "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "UAVCOSIM_SANDBOX_MAX_RUNS": "0"})
+    proc = subprocess.Popen(cmd, cwd=ROOT, env={**os.environ, "UAVCOSIM_SANDBOX_MAX_RUNS": str(max_runs)})
     samples = []
     while proc.poll() is None:
         time.sleep(1.0)
@@ -104,7 +104,7 @@ def memory_run(folder: Path, runs: int) -> list[tuple[int, dict[int, int]]]:
         for w in children(proc.pid):
             sandboxes = [c for c in children(w) if "uavcosim.campaign.sandbox" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
             if sandboxes:
-                per_worker[w] = rss_kb(w) + sum(rss_kb(s) for s in sandboxes)
+                per_worker[w] = (rss_kb(w), sum(rss_kb(s) for s in sandboxes))
         if per_worker:
             samples.append((done, per_worker))
     if proc.returncode != 0:
@@ -118,52 +118,60 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--memory-runs", type=int, default=500, help="0 skips the memory measurement")
     ap.add_argument("--skip-loop", action="store_true", help="skip the shell loop of `uavcosim run`")
+    ap.add_argument("--skip-speed", action="store_true", help="only the memory measurement")
+    ap.add_argument("--sandbox-max-runs", type=int, default=0,
+                    help="replace each sandbox after this many runs in the memory measurement (default 0: never, to see any growth)")
     args = ap.parse_args(argv)
     run_cli(["build"])  # so that no timing below includes building the FMUs
+    print(f"machine         {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start (other work shares the cores)")
     with tempfile.TemporaryDirectory(prefix="bench_campaign_") as tmp:
         folder = Path(tmp)
-        res = {1: [], 2: []}
-        for rep in range(args.repeat):
-            for w in (1, 2):  # interleaved, so slow phases of a shared machine hit both
-                res[w].append(timed_campaign(folder, args.runs, w, seed=rep))
-        sim = 30.0 * args.runs
-        t1 = statistics.median(r["wall"] for r in res[1])
-        t2 = statistics.median(r["wall"] for r in res[2])
-        print(f"campaign        {args.runs} runs of {SCENARIO.name} (30 s at 5 ms each), median of {args.repeat}, start-up included")
-        for w, t in ((1, t1), (2, t2)):
-            walls = ", ".join(f"{r['wall']:.1f}" for r in res[w])
-            print(f"  {w} worker{'s' if w > 1 else ' '}     {t:6.1f} s  ({walls})  {args.runs / t:.2f} runs/s, {sim / t:.0f} simulated s/s"
-                  f"; start-up {statistics.median(r['start_up'] for r in res[w]):.1f} s")
-        print(f"  speed-up      {t1 / t2:.2f}x with 2 workers vs 1")
-        if not args.skip_loop:
-            ms = [r["plant.m"] for r in res[1][0]["rows"]]
-            t = time.perf_counter()
-            for i, m in enumerate(ms):
-                run_cli(["run", str(SCENARIO), "--set", f"plant.m={m!r}", "--out", str(folder / "loop" / str(i)), "--quiet", "--no-plots"])
-            tl = time.perf_counter() - t
-            print(f"  shell loop    {tl:6.1f} s  {args.runs / tl:.2f} runs/s, {sim / tl:.0f} simulated s/s "
-                  f"(uavcosim run ... --no-plots, one after another; x{tl / t1:.2f} the 1-worker campaign's time)")
-        one = [r for rep in res[1] for r in rep["rows"]]
-        run_wall = statistics.median(r["wall_time_s"] for r in one)
-        task_over = statistics.median(r["task_time_s"] - r["wall_time_s"] for r in one)
-        e2e = statistics.median(i for rep in res[1] for i in rep["intervals"])
-        first = statistics.median(rep["rows"][0]["task_time_s"] - rep["rows"][0]["wall_time_s"] for rep in res[1])
-        print(f"machinery       per run on the worker: {1e3 * task_over:.1f} ms = {100 * task_over / run_wall:.1f} % of the run's own "
-              f"{run_wall:.3f} s (median over {len(one)} runs; the first run of a sandbox adds {first:.2f} s: its start)")
-        print(f"                end to end, 1 worker: {e2e:.3f} s between finished rows = {100 * (e2e - run_wall) / run_wall:+.1f} % "
-              f"against the run's own time")
+        if not args.skip_speed:
+            res = {1: [], 2: []}
+            for rep in range(args.repeat):
+                for w in (1, 2):  # interleaved, so slow phases of a shared machine hit both
+                    res[w].append(timed_campaign(folder, args.runs, w, seed=rep))
+            sim = 30.0 * args.runs
+            t1 = statistics.median(r["wall"] for r in res[1])
+            t2 = statistics.median(r["wall"] for r in res[2])
+            print(f"campaign        {args.runs} runs of {SCENARIO.name} (30 s at 5 ms each), median of {args.repeat}, start-up included")
+            for w, t in ((1, t1), (2, t2)):
+                walls = ", ".join(f"{r['wall']:.1f}" for r in res[w])
+                print(f"  {w} worker{'s' if w > 1 else ' '}     {t:6.1f} s  ({walls})  {args.runs / t:.2f} runs/s, {sim / t:.0f} simulated s/s"
+                      f"; start-up {statistics.median(r['start_up'] for r in res[w]):.1f} s")
+            print(f"  speed-up      {t1 / t2:.2f}x with 2 workers vs 1")
+            if not args.skip_loop:
+                ms = [r["plant.m"] for r in res[1][0]["rows"]]
+                t = time.perf_counter()
+                for i, m in enumerate(ms):
+                    run_cli(["run", str(SCENARIO), "--set", f"plant.m={m!r}", "--out", str(folder / "loop" / str(i)), "--quiet", "--no-plots"])
+                tl = time.perf_counter() - t
+                print(f"  shell loop    {tl:6.1f} s  {args.runs / tl:.2f} runs/s, {sim / tl:.0f} simulated s/s "
+                      f"(uavcosim run ... --no-plots, one after another; x{tl / t1:.2f} the 1-worker campaign's time)")
+            one = [r for rep in res[1] for r in rep["rows"]]
+            run_wall = statistics.median(r["wall_time_s"] for r in one)
+            task_over = statistics.median(r["task_time_s"] - r["wall_time_s"] for r in one)
+            e2e = statistics.median(i for rep in res[1] for i in rep["intervals"])
+            first = statistics.median(rep["rows"][0]["task_time_s"] - rep["rows"][0]["wall_time_s"] for rep in res[1])
+            print(f"machinery       per run on the worker: {1e3 * task_over:.1f} ms = {100 * task_over / run_wall:.1f} % of the run's own "
+                  f"{run_wall:.3f} s (median over {len(one)} runs; the first run of a sandbox adds {first:.2f} s: its start)")
+            print(f"                end to end, 1 worker: {e2e:.3f} s between finished rows = {100 * (e2e - run_wall) / run_wall:+.1f} % "
+                  f"against the run's own time")
         if args.memory_runs:
-            samples = memory_run(folder, args.memory_runs)
+            samples = memory_run(folder, args.memory_runs, args.sandbox_max_runs)
             pids = sorted({p for _, s in samples for p in s})
-            print(f"memory          {args.memory_runs} runs, 2 workers, sandbox never replaced: RSS (worker + sandbox) per worker")
+            print(f"memory          {args.memory_runs} runs, 2 workers, sandbox replaced every {args.sandbox_max_runs or 'never'} runs: "
+                  "RSS per worker (worker process + its sandbox)")
             marks = [s for s in samples if s[0] > 0]
             for pid in pids:
                 series = [(d, s[pid]) for d, s in marks if pid in s]
-                if len(series) < 3:
+                if len(series) < 4:
                     continue
-                first, mid, last = series[0], series[len(series) // 2], series[-1]
-                print(f"  worker {pid}: {first[1] / 1024:.0f} MB after {first[0]} runs, {mid[1] / 1024:.0f} MB after {mid[0]}, "
-                      f"{last[1] / 1024:.0f} MB after {last[0]} (max {max(v for _, v in series) / 1024:.0f} MB)")
+                cells = [f"{w / 1024:.0f} + {b / 1024:.0f} MB after {d} runs" for d, (w, b) in
+                         (series[0], series[len(series) // 4], series[len(series) // 2], series[-1])]
+                peak = max(w + b for _, (w, b) in series)
+                print(f"  worker {pid}: " + ", ".join(cells) + f" (max {peak / 1024:.0f} MB)")
+    print(f"                load average {os.getloadavg()[0]:.1f} at the end")
     return 0
 
 

@@ -20,7 +20,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..scenario import Problem, Scenario, load_merged, parse_dict, raise_if_errors, suggest
+from ..scenario import (
+    Problem,
+    Scenario,
+    load_merged,
+    parse_dict,
+    raise_if_errors,
+    suggest,
+)
 
 _FAULT_KEY = re.compile(r"^faults\.(?P<name>.+?)(?:\.events\[(?P<i>\d+)\])?\.(?P<param>[A-Za-z_][A-Za-z0-9_]*)$")
 

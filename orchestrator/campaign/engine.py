@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, RunError, UavcosimError
 from . import table
 from .prepare import Prepared, prepare
 from .progress import CampaignProgress
@@ -66,8 +66,9 @@ def _check_state(out_dir: Path, fingerprint: str, campaign: Campaign, n_points: 
             raise InputError(f"{out_dir}: --resume: the campaign there ({state.get('campaign')}) differs from {campaign.path} "
                              "(its design, a scenario file or an FMU changed since it started); its rows would not be comparable. "
                              "Use --out for a new folder")
-    elif done and not resume:
-        raise InputError(f"{out_dir}: has a journal of {done} runs but no {STATE}; pass --out for a new folder")
+    elif done:
+        raise InputError(f"{out_dir}: has a journal of {done} runs but no {STATE}, so its campaign is unknown; "
+                         "pass --out for a new folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     state = {"name": campaign.name, "campaign": str(campaign.path), "fingerprint": fingerprint, "points": n_points,
              "swept": campaign.swept}
@@ -173,12 +174,16 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
                 if time.perf_counter() - last_table > TABLE_EVERY_S:
                     table.write_tables(out_dir, list(done.values()), campaign.swept)
                     last_table = time.perf_counter()
-        except BaseException:
+        except BaseException as exc:
             progress.close()
             table.write_tables(out_dir, list(done.values()), campaign.swept)
-            print(f"{campaign.name}: stopped with {len(done)} of {len(prepared.points)} runs done; "
-                  f"`uavcosim campaign {path} --out {out_dir} --resume` runs the rest", file=stream)
-            raise
+            rest = (f"{len(done)} of {len(prepared.points)} runs done; "
+                    f"`uavcosim campaign {path} --out {out_dir} --resume` runs the rest")
+            if isinstance(exc, (KeyboardInterrupt, UavcosimError)):
+                print(f"{campaign.name}: stopped with {rest}", file=stream)
+                raise
+            # the cluster itself failed (a lost scheduler, a broken connection): say so, keep what is done
+            raise RunError(f"the Dask cluster failed: {type(exc).__name__}: {exc}\n{rest}") from exc
         finally:
             client.close()
             if cluster is not None:

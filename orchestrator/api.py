@@ -3,6 +3,7 @@
 
 * :func:`load_scenario` / :func:`validate`: the one loading path (merge, override, validate);
 * :func:`run_scenario`: run and write results.csv, metrics.json, fault_events.csv and plots;
+* :func:`with_fmus`: the same scenario with some components' FMU files replaced;
 * :func:`export_ssp`, :func:`check_role`, :func:`describe_fmu`, :func:`fmu_path`.
 
 Our component FMUs are built only through an injected :data:`ComponentBuilder` (``builder=``):
@@ -12,13 +13,13 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
 from .errors import InputError
 from .model import Scenario, is_bare_name, resolve_fmu_dir
-from .problems import Problem, errors_of, raise_if_errors
+from .problems import Problem, errors_of, raise_if_errors, suggest
 
 ComponentBuilder = Callable[[list[str], Path], None]
 """``builder(names, fmu_dir)``: build (or find up to date) into ``fmu_dir`` those of the bare
@@ -176,6 +177,24 @@ def export_ssp(scenario: Scenario | Path | str, out: Path | str, *, fmu_dir=None
         if sc.faults and not (resolve_fmu_dir(fmu_dir) / f"{FAULT_BLOCK}.fmu").is_file():
             builder([FAULT_BLOCK], resolve_fmu_dir(fmu_dir))
     return _export(sc, out, fmu_dir)
+
+
+def with_fmus(scenario: Scenario, fmus: Mapping[str, Path | str]) -> Scenario:
+    """A copy of ``scenario`` whose components named in ``fmus`` run the given FMU files instead
+    (a third-party swap, or a built component shipped to another machine). Only the file
+    changes: parameters, connections and faults stay, so the copy is checked like the original
+    (:func:`check_scenario`). Raises InputError for an unknown component or a missing file."""
+    unknown = sorted(set(fmus) - set(scenario.components))
+    if unknown:
+        raise InputError(f"{scenario.path}: no component named {', '.join(map(repr, unknown))}"
+                         f"{suggest(unknown[0], scenario.components)}; components: {', '.join(scenario.components)}")
+    components = dict(scenario.components)
+    for name, fmu in fmus.items():
+        path = Path(fmu).resolve()
+        if not path.is_file():
+            raise InputError(f"{scenario.path}: component '{name}': FMU file {path} not found")
+        components[name] = replace(components[name], fmu=str(path), fmu_path=path, builtin=None)
+    return replace(scenario, components=components)
 
 
 def _scenario(scenario: Scenario | Path | str, overrides: Overrides, **simulation) -> Scenario:

@@ -90,6 +90,27 @@ def test_missing_builtin_calls_the_injected_builder(tmp_path, tfmus):
     assert run.metrics["status"] == "complete" and run.out_dir == tmp_path / "out"
 
 
+def test_with_fmus_runs_a_bare_component_from_a_given_file_and_names_bad_swaps(tmp_path, tfmus):
+    import shutil
+
+    from uavcosim.api import load_scenario, run_scenario, with_fmus
+    from uavcosim.errors import InputError
+
+    sc = load_scenario(_bare_scenario(tmp_path))
+    shipped = tmp_path / "shipped" / "Source.fmu"
+    shipped.parent.mkdir()
+    shutil.copy(tfmus["Source"], shipped)
+    swapped = with_fmus(sc, {"s": shipped})
+    assert swapped.components["s"].resolve_fmu(tmp_path / "none") == shipped.resolve()
+    assert sc.components["s"].builtin == "Source"  # the original is untouched
+    run = run_scenario(swapped, tmp_path / "out", fmu_dir=tmp_path / "none", plots=False)  # no builder, no build dir
+    assert run.status == "complete"
+    with pytest.raises(InputError, match=r"no component named 'ss' \(did you mean 's'\?\)"):
+        with_fmus(sc, {"ss": shipped})
+    with pytest.raises(InputError, match=r"component 's': FMU file .*gone.fmu not found"):
+        with_fmus(sc, {"s": tmp_path / "gone.fmu"})
+
+
 def test_missing_builtin_without_builder_says_build_first(tmp_path):
     from uavcosim.api import run_scenario
     from uavcosim.errors import InputError

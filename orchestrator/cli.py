@@ -18,7 +18,7 @@ SUBCOMMANDS = {
     "report": ("uavcosim.cmd_report", "rerun the paper's experiments and write a Markdown report with figures"),
     "check": ("uavcosim.cmd_check", "check an FMU against a role's interface contract before running it"),
     "export-ssp": ("uavcosim.cmd_export_ssp", "write a scenario's system as an SSP 1.0 package (faults as FaultBlock FMUs)"),
-    "campaign": ("uavcosim.campaign.cli", "run many points of one or more scenarios in parallel on Dask, into one table"),
+    "campaign": ("uavcosim.cmd_campaign", "run many points of one or more scenarios in parallel on Dask, into one table"),
 }
 
 

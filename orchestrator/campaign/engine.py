@@ -122,8 +122,11 @@ def _keep_files(out_dir: Path, run_id: str, files: dict[str, bytes]) -> None:
 
 def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, fmu_dir=None, show_progress: bool = True,
-                 make_plots: bool = True, stream=None) -> CampaignResult:
-    """Run every missing point of the campaign file at ``path``; return the full table's rows."""
+                 make_plots: bool = True, stream=None, builder=None) -> CampaignResult:
+    """Run every missing point of the campaign file at ``path``; return the full table's rows.
+
+    ``builder`` (an :data:`uavcosim.api.ComponentBuilder`) builds bare-named components; without
+    one they must already be built in ``fmu_dir`` (the command passes ``cmd_build.cli_builder``)."""
     from distributed import as_completed
 
     stream = stream or sys.stderr
@@ -132,7 +135,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
     out_dir = Path(out_dir) if out_dir else Path("results") / "campaigns" / campaign.name
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number >= 1, got {workers}")
-    prepared = prepare(campaign, fmu_dir)
+    prepared = prepare(campaign, fmu_dir, builder)
     fingerprint = campaign.fingerprint(prepared.fingerprint_extra())
     _check_state(out_dir, fingerprint, campaign, len(prepared.points), resume)
     done = table.read_journal(out_dir)

@@ -71,12 +71,13 @@ def _check_signature(point: Point) -> tuple:
     return (point.scenario, tuple(sig))
 
 
-def prepare(campaign: Campaign, fmu_dir=None) -> Prepared:
-    """Build the components, validate every point (all problems, not the first), pack the files."""
+def prepare(campaign: Campaign, fmu_dir=None, builder=None) -> Prepared:
+    """Build the components (``builder``: an :data:`uavcosim.api.ComponentBuilder`, or None to find them
+    built), validate every point (all problems, not the first), pack the files."""
     names, bases = [], []
     for path in campaign.scenarios:
         sc = _runner.load_point(path, dict(campaign.fixed), label=str(campaign.path))
-        bases.append((sc, _runner.build_components(sc, fmu_dir)))
+        bases.append((sc, _runner.build_components(sc, fmu_dir, builder)))
         names.append(sc.name)
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -10,9 +10,11 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import REPO, uavcosim
+from campaign_helpers import REPO, uavcosim
+
 from uavcosim.campaign.engine import run_campaign
 from uavcosim.campaign.table import flatten
+from uavcosim.cmd_build import ensure_built  # the component-build hook the command passes (tests may use it)
 from uavcosim.errors import InputError
 
 PAPER = REPO / "scenarios" / "paper"
@@ -36,7 +38,7 @@ def test_row_metrics_equal_uavcosim_run_at_the_same_point(write_campaign, tmp_pa
         seed = 3
         "plant.m" = {{ uniform = [0.055, 0.07] }}
         """)
-    res = run_campaign(camp, tmp_path / "camp", workers=1, show_progress=False)
+    res = run_campaign(camp, tmp_path / "camp", workers=1, show_progress=False, builder=ensure_built)
     table = {r["run_id"]: r for r in pq.read_table(res.tables[0]).to_pylist()}
     assert [r["status"] for r in table.values()] == ["complete", "complete"]
     row = table["00000"]  # t = 2.0 is the scenario's own value: only --set differs
@@ -67,7 +69,7 @@ def test_bad_key_is_named_with_a_suggestion_before_any_run(write_campaign, tmp_p
         "simulation.stop_tme" = [5.0]
         """)
     with pytest.raises(InputError) as err:
-        run_campaign(camp, tmp_path / "out", workers=1, show_progress=False)
+        run_campaign(camp, tmp_path / "out", workers=1, show_progress=False, builder=ensure_built)
     msg = str(err.value)
     assert "nothing was run" in msg and "effectiveness_p" in msg
     assert not (tmp_path / "out").exists()
@@ -119,6 +121,7 @@ def test_a_dead_worker_is_a_crashed_row_and_other_errors_a_failed_row():
     from types import SimpleNamespace
 
     from distributed import KilledWorker
+
     from uavcosim.campaign.engine import _failure_reply
 
     # as the scheduler raises it when the worker running a task died (allowed-failures 0)

@@ -1,0 +1,36 @@
+"""``uavcosim campaign CAMPAIGN.toml``: many runs of one or more scenarios, in parallel on Dask.
+
+Exit codes: 0 every point has a row (whatever its status), 2 bad input, 130 interrupted
+(the rows so far are kept; ``--resume`` runs the rest).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("campaign", help="campaign file (.toml): scenarios and the design (grid, random samples)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: results/campaigns/<name>/)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: one per core; 1: a single worker inside this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of a local one")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted campaign in DIR: run only the points that have no row")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are built and found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--quiet", action="store_true", help="no progress line, no summary")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+
+
+def run(args) -> int:
+    from .campaign.engine import run_campaign
+    from .campaign.summary import summary
+    from .cmd_build import cli_builder
+
+    if args.workers is not None and args.scheduler:
+        print("uavcosim campaign: warning: --workers is ignored with --scheduler (the cluster has its own workers)", file=sys.stderr)
+    result = run_campaign(args.campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                          fmu_dir=args.fmu_dir, show_progress=not args.quiet, make_plots=not args.no_plots,
+                          builder=cli_builder)
+    if not args.quiet:
+        print(summary(result))
+    return 0

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
-from ..scenario import suggest
+from ..problems import suggest
 
 TOP_KEYS = ("name", "description", "scenarios", "stop_time", "step", "timeout", "keep", "set", "grid", "random", "link", "plots")
 KEEP = ("none", "csv")
@@ -106,13 +106,7 @@ def _scalar_ok(v: Any) -> bool:
 def load_campaign(path: Path | str) -> Campaign:
     """Read and structurally validate a campaign file; raise InputError listing every problem."""
     path = Path(path).resolve()
-    if not path.is_file():
-        raise InputError(f"{path}: campaign file does not exist")
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    doc = _read(path)
     errors: list[str] = []
 
     def err(key: str, msg: str) -> None:
@@ -121,20 +115,65 @@ def load_campaign(path: Path | str) -> Campaign:
     for k in doc:
         if k not in TOP_KEYS:
             err(k, f"unknown key '{k}'{suggest(k, TOP_KEYS)}; allowed: {', '.join(TOP_KEYS)}")
+    scenarios = _scenarios(doc, path, err)
+    fixed, set_tab = _fixed(doc, err)
+    grid = _grid(doc, err)
+    random, samples, seed = _random(doc, err)
+    for k in set(grid) & set(random):
+        err(f"random.\"{k}\"", "is also swept in [grid]; sweep each key in one table only")
+    for k in (set(grid) | set(random)) & set(fixed):
+        err(f"set.{k}" if k in set_tab else k.split(".", 1)[1], f"'{k}' is also swept; give it one value or sweep it, not both")
+    swept = list(grid) + list(random)
+    link = _link(doc, swept, fixed, err)
+    timeout = doc.get("timeout", DEFAULT_TIMEOUT)
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
+        err("timeout", f"expected a number of seconds > 0, got {timeout!r}")
+        timeout = DEFAULT_TIMEOUT
+    keep = doc.get("keep", "none")
+    if keep not in KEEP:
+        err("keep", f"expected one of {', '.join(repr(k) for k in KEEP)}, got {keep!r}{suggest(str(keep), KEEP)}")
+        keep = "none"
+    plots = _plots(doc, swept, err)
+    name = doc.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        err("name", f"expected a string, got {name!r}")
+        name = path.stem
+    if errors:
+        if len(errors) == 1:
+            raise InputError(errors[0])
+        raise InputError(f"{path}: invalid campaign ({len(errors)} problems):\n" + "\n".join(f"  - {e}" for e in errors))
+    return Campaign(path, name, str(doc.get("description", "")), scenarios, fixed, grid, random, samples, seed,
+                    link, float(timeout), keep, plots)
 
+
+def _read(path: Path) -> dict:
+    if not path.is_file():
+        raise InputError(f"{path}: campaign file does not exist")
+    try:
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+
+
+def _scenarios(doc: dict, path: Path, err) -> list[Path]:
     scen_raw = doc.get("scenarios")
     scenarios: list[Path] = []
     if not (isinstance(scen_raw, list) and scen_raw and all(isinstance(s, str) for s in scen_raw)):
         err("scenarios", f"expected a non-empty list of scenario file names, got {scen_raw!r}")
-    else:
-        for j, s in enumerate(scen_raw):
-            p = (path.parent / s).resolve()
-            if not p.is_file():
-                err(f"scenarios[{j}]", f"scenario file '{p}' does not exist")
-            scenarios.append(p)
-        if len(set(scenarios)) != len(scenarios):
-            err("scenarios", "names the same scenario file more than once")
+        return scenarios
+    for j, s in enumerate(scen_raw):
+        p = (path.parent / s).resolve()
+        if not p.is_file():
+            err(f"scenarios[{j}]", f"scenario file '{p}' does not exist")
+        scenarios.append(p)
+    if len(set(scenarios)) != len(scenarios):
+        err("scenarios", "names the same scenario file more than once")
+    return scenarios
 
+
+def _fixed(doc: dict, err) -> tuple[dict[str, Any], dict]:
+    """(key -> value for every run, the [set] table as written)."""
     fixed: dict[str, Any] = {}
     for k in ("stop_time", "step"):
         if k in doc:
@@ -151,7 +190,10 @@ def load_campaign(path: Path | str) -> Campaign:
         if not _scalar_ok(v):
             err(f"set.{k}", f"expected a number, boolean or string, got {v!r}")
         fixed[k] = v
+    return fixed, set_tab
 
+
+def _grid(doc: dict, err) -> dict[str, list]:
     grid: dict[str, list] = {}
     grid_tab = doc.get("grid", {})
     if not isinstance(grid_tab, dict):
@@ -164,57 +206,63 @@ def load_campaign(path: Path | str) -> Campaign:
             err(f"grid.\"{k}\"", f"lists a value more than once: {v!r}")
         else:
             grid[k] = list(v)
+    return grid
 
+
+def _random(doc: dict, err) -> tuple[dict[str, tuple[str, list]], int, int]:
+    """(key -> (distribution, arguments), samples, seed) of the [random] table."""
     random: dict[str, tuple[str, list]] = {}
-    samples, seed = 0, 0
     rnd = doc.get("random", {})
     if not isinstance(rnd, dict):
         err("random", f"expected a table, got {rnd!r}")
         rnd = {}
-    if rnd:
-        samples, seed = rnd.get("samples"), rnd.get("seed", 0)
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            err("random.samples", f"expected a whole number >= 1, got {samples!r}")
-            samples = 0
-        if isinstance(seed, bool) or not isinstance(seed, int):
-            err("random.seed", f"expected an integer, got {seed!r}")
-            seed = 0
-        for k, v in rnd.items():
-            if k in ("samples", "seed"):
-                continue
-            key = f"random.\"{k}\""
-            if not (isinstance(v, dict) and len(v) == 1):
-                err(key, f"expected one distribution, e.g. {{ uniform = [lo, hi] }}, {{ normal = [mean, sd] }} or {{ choice = [a, b, ...] }}; got {v!r}")
-                continue
-            (dist, args), = v.items()
-            if dist not in DISTRIBUTIONS:
-                err(key, f"unknown distribution '{dist}'{suggest(dist, DISTRIBUTIONS)}; expected one of {', '.join(DISTRIBUTIONS)}")
-            elif dist == "choice":
-                if not (isinstance(args, list) and args and all(_scalar_ok(x) for x in args)):
-                    err(key, f"choice: expected a non-empty list of values, got {args!r}")
-                else:
-                    random[k] = (dist, args)
-            elif not (isinstance(args, list) and len(args) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in args)):
-                err(key, f"{dist}: expected two numbers, got {args!r}")
-            elif dist == "uniform" and not args[0] < args[1]:
-                err(key, f"uniform: expected [lo, hi] with lo < hi, got {args!r}")
-            elif dist == "normal" and not args[1] > 0:
-                err(key, f"normal: expected [mean, sd] with sd > 0, got {args!r}")
-            else:
-                random[k] = (dist, [float(x) for x in args])
-        if samples and not random:
-            err("random", "samples given but no key with a distribution")
-    for k in set(grid) & set(random):
-        err(f"random.\"{k}\"", "is also swept in [grid]; sweep each key in one table only")
-    for k in (set(grid) | set(random)) & set(fixed):
-        err(f"set.{k}" if k in set_tab else k.split(".", 1)[1], f"'{k}' is also swept; give it one value or sweep it, not both")
+    if not rnd:
+        return random, 0, 0
+    samples, seed = rnd.get("samples"), rnd.get("seed", 0)
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        err("random.samples", f"expected a whole number >= 1, got {samples!r}")
+        samples = 0
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        err("random.seed", f"expected an integer, got {seed!r}")
+        seed = 0
+    for k, v in rnd.items():
+        if k not in ("samples", "seed"):
+            dist = _distribution(f"random.\"{k}\"", v, err)
+            if dist is not None:
+                random[k] = dist
+    if samples and not random:
+        err("random", "samples given but no key with a distribution")
+    return random, samples, seed
 
+
+def _distribution(key: str, v: Any, err) -> tuple[str, list] | None:
+    if not (isinstance(v, dict) and len(v) == 1):
+        err(key, f"expected one distribution, e.g. {{ uniform = [lo, hi] }}, {{ normal = [mean, sd] }} or {{ choice = [a, b, ...] }}; got {v!r}")
+        return None
+    (dist, args), = v.items()
+    if dist not in DISTRIBUTIONS:
+        err(key, f"unknown distribution '{dist}'{suggest(dist, DISTRIBUTIONS)}; expected one of {', '.join(DISTRIBUTIONS)}")
+    elif dist == "choice":
+        if isinstance(args, list) and args and all(_scalar_ok(x) for x in args):
+            return dist, args
+        err(key, f"choice: expected a non-empty list of values, got {args!r}")
+    elif not (isinstance(args, list) and len(args) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in args)):
+        err(key, f"{dist}: expected two numbers, got {args!r}")
+    elif dist == "uniform" and not args[0] < args[1]:
+        err(key, f"uniform: expected [lo, hi] with lo < hi, got {args!r}")
+    elif dist == "normal" and not args[1] > 0:
+        err(key, f"normal: expected [mean, sd] with sd > 0, got {args!r}")
+    else:
+        return dist, [float(x) for x in args]
+    return None
+
+
+def _link(doc: dict, swept: list[str], fixed: dict[str, Any], err) -> dict[str, str]:
     link: dict[str, str] = {}
     link_tab = doc.get("link", {})
     if not isinstance(link_tab, dict):
         err("link", f"expected a table of key = \"swept key\", got {link_tab!r}")
         link_tab = {}
-    swept = list(grid) + list(random)
     for k, v in link_tab.items():
         if not isinstance(v, str) or v not in swept:
             err(f"link.\"{k}\"", f"expected the name of a swept key{suggest(str(v), swept)}; swept: {', '.join(swept) or '(none)'}")
@@ -222,16 +270,10 @@ def load_campaign(path: Path | str) -> Campaign:
             err(f"link.\"{k}\"", "is also swept or set; a linked key takes its value from another key only")
         else:
             link[k] = v
+    return link
 
-    timeout = doc.get("timeout", DEFAULT_TIMEOUT)
-    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
-        err("timeout", f"expected a number of seconds > 0, got {timeout!r}")
-        timeout = DEFAULT_TIMEOUT
-    keep = doc.get("keep", "none")
-    if keep not in KEEP:
-        err("keep", f"expected one of {', '.join(repr(k) for k in KEEP)}, got {keep!r}{suggest(str(keep), KEEP)}")
-        keep = "none"
 
+def _plots(doc: dict, swept: list[str], err) -> list[PlotSpec]:
     plots: list[PlotSpec] = []
     plots_raw = doc.get("plots", [])
     if not (isinstance(plots_raw, list) and all(isinstance(p, dict) for p in plots_raw)):
@@ -259,14 +301,4 @@ def load_campaign(path: Path | str) -> Campaign:
         file = p.get("file", f"{j + 1:02d}_{str(metric).replace('.', '_')}.png")
         if isinstance(metric, str) and x in swept and (y is None or y in swept):
             plots.append(PlotSpec(metric, x, y, str(title), str(file), tuple(within) if within else None))
-
-    name = doc.get("name", path.stem)
-    if not isinstance(name, str) or not name:
-        err("name", f"expected a string, got {name!r}")
-        name = path.stem
-    if errors:
-        if len(errors) == 1:
-            raise InputError(errors[0])
-        raise InputError(f"{path}: invalid campaign ({len(errors)} problems):\n" + "\n".join(f"  - {e}" for e in errors))
-    return Campaign(path, name, str(doc.get("description", "")), scenarios, fixed, grid, random, samples, seed,
-                    link, float(timeout), keep, plots)
+    return plots

@@ -5,16 +5,12 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import textwrap
 import zipfile
 from pathlib import Path
 
 import pytest
-
-HERE = Path(__file__).resolve().parent
-REPO = HERE.parents[1]
-CRASHY = HERE / "crashy"
+from campaign_helpers import CRASHY
 
 
 @pytest.fixture(scope="session")
@@ -66,9 +62,3 @@ def write_campaign(tmp_path):
         return p
 
     return _write
-
-
-def uavcosim(*args, cwd=REPO, timeout=300, env=None, **kw) -> subprocess.CompletedProcess:
-    """The CLI in a fresh process, as a user runs it."""
-    return subprocess.run([sys.executable, "-m", "uavcosim.cli", *map(str, args)], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, check=False, env={**os.environ, **(env or {})}, **kw)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import REPO, uavcosim
+from campaign_helpers import REPO, uavcosim
 
 DASK = shutil.which("dask")
 

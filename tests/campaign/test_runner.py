@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import REPO
+from campaign_helpers import REPO
+
 from uavcosim.campaign import _runner
 from uavcosim.errors import InputError
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 
 import pyarrow.parquet as pq
+
 from uavcosim.campaign import table
 
 

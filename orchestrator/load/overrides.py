@@ -113,7 +113,7 @@ def _apply_fault(doc: dict, prov: dict, rest: str, value: Any, source: Path) -> 
     events, j = faults[i].get("events"), int(m["i"])
     if not isinstance(events, list) or not j < len(events) or not isinstance(events[j], dict):
         n = len(events) if isinstance(events, list) else 0
-        return f"fault '{name}' has no events[{j}] ({n} event(s)): the fault has {n} event(s), expected an index below {n}"
+        return f"fault '{name}' has no events[{j}] ({n} event(s)): expected an index below {n}"
     _set(doc, prov, ("faults", i, "events", j, param), value, source)
     return None
 

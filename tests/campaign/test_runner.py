@@ -23,7 +23,7 @@ def test_overrides_of_every_kind_reach_the_scenario():
 
 @pytest.mark.parametrize(("key", "value", "expected"), [
     ("faults.effectivness_p.events[0].k", 0.5, "did you mean 'effectiveness_p'"),
-    ("faults.effectiveness_p.events[3].k", 0.5, "has 1 event(s)"),
+    ("faults.effectiveness_p.events[3].k", 0.5, "has no events[3] (1 event(s))"),
     ("faults.effectiveness_p.events[0].kk", 0.5, "did you mean 'k'"),
     ("faults.effectiveness_p.events[0].k", "high", "expected a number"),
     ("simulation.stop_tme", 5.0, "did you mean 'stop_time'"),

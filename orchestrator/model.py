@@ -18,6 +18,7 @@ DEFAULT_STEP = 0.005
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 DEFAULT_DIVERGENCE_BOUND = 1e9
 COUPLINGS = ("gauss-seidel", "jacobi")
+ISOLATIONS = ("none", "process")  # where a component's FMU runs: in the run's process, or in its own worker
 
 # fault type -> {parameter: default}; the one home of fault parameters and their defaults
 # (None: no default, the scenario must give it). Used by validation, the fault types and SSP export.
@@ -85,6 +86,7 @@ class ComponentSpec:
     use_default_step: bool = False
     feedthrough: bool | None = None
     source: Path | None = None  # file that defined `fmu`
+    isolation: str | None = None  # as written; None: the [simulation] default (Scenario.isolation_of)
 
     def start_values(self) -> dict[str, Any]:
         values = dict(self.parameters)
@@ -198,6 +200,18 @@ class Scenario:
     plots: list[PlotSpec]
     files: list[Path] = field(default_factory=list)  # this file and every base it extends
     provenance: dict[tuple, Path] = field(default_factory=dict, repr=False)
+    isolation: str = "none"  # [simulation] isolation: the components' default
+    step_timeout: float | None = None  # s, bound on each call to an isolated component (None: unbounded)
+
+    def isolation_of(self, component: str) -> str:
+        """Where ``component``'s FMU runs: its own ``isolation``, else the [simulation] default."""
+        return self.components[component].isolation or self.isolation
+
+    def force_isolation(self, mode: str) -> None:
+        """Every component runs with ``mode`` (``uavcosim run --isolation``), whatever the file says."""
+        self.isolation = mode
+        for spec in self.components.values():
+            spec.isolation = mode
 
     @property
     def n_steps(self) -> int:

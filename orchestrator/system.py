@@ -206,9 +206,11 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
     for name, cm in comps.items():
         by_path.setdefault(cm.path.resolve(), []).append(name)
     for path, names in by_path.items():
-        if len(names) > 1 and comps[names[0]].md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
-            problems.append(Problem("error", f"{sc.where('components', names[1], 'fmu')}: {path.name} declares canBeInstantiatedOnlyOncePerProcess=\"true\"; "
-                                    f"it cannot be used for both {', '.join(repr(n) for n in names)}"))
+        here = [n for n in names if sc.isolation_of(n) == "none"]  # an isolated instance has a process of its own
+        if len(here) > 1 and comps[names[0]].md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
+            problems.append(Problem("error", f"{sc.where('components', here[1], 'fmu')}: {path.name} declares canBeInstantiatedOnlyOncePerProcess=\"true\"; "
+                                    f"it cannot be used for both {', '.join(repr(n) for n in here)} in one process "
+                                    f"(give all but one of them isolation = \"process\")"))
     return comps
 
 

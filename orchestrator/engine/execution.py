@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import RunError
 from ..fmi.instance import Instance
+from ..fmi.isolated import IsolatedInstance
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from ..system import System
 from . import algorithm
@@ -115,7 +116,11 @@ class Execution:
                 self.out_dir.mkdir(parents=True, exist_ok=True)
                 writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
             for name in sc.components:
-                insts[name] = Instance(self.system.components[name], self.logging_on)
+                cm = self.system.components[name]
+                if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
+                    insts[name] = IsolatedInstance(cm, self.logging_on, timeout=sc.step_timeout)
+                else:
+                    insts[name] = Instance(cm, self.logging_on)
             self._steps(insts, manipulators, writer, out, state)
         except (RunError, KeyboardInterrupt, Exception) as exc:
             reraise = self._on_error(exc, out)

@@ -18,6 +18,7 @@ from ..model import (
     DEFAULT_STEP,
     FAULT_COMMON_KEYS,
     FAULT_TYPES,
+    ISOLATIONS,
     ComponentSpec,
     Connection,
     FaultEventSpec,
@@ -37,8 +38,9 @@ from ..model import (
 from ..problems import Problem, errors_of, file_of, key_text, suggest
 
 TOP_KEYS = ("name", "description", "connections", "simulation", "components", "faults", "record", "metrics", "plots")
-SIM_KEYS = ("start_time", "stop_time", "step", "coupling", "order", "divergence_bound", "tolerance")
-COMP_KEYS = ("fmu", "parameters", "start", "variables", "units", "step", "use_default_step", "feedthrough")
+SIM_KEYS = ("start_time", "stop_time", "step", "coupling", "order", "divergence_bound", "tolerance", "isolation",
+            "step_timeout")
+COMP_KEYS = ("fmu", "parameters", "start", "variables", "units", "step", "use_default_step", "feedthrough", "isolation")
 RECORD_KEYS = ("variables", "add", "interval")
 METRIC_KEYS = ("fitness", "tracking", "final")
 PLOT_KEYS = ("title", "file", "panels", "true_values", "window")
@@ -187,7 +189,20 @@ def _simulation(ctx: Reader, doc: dict) -> dict[str, Any]:
         elif not is_multiple(tf - t0, h):
             ctx.error(k + ("stop_time",), f"stop_time - start_time = {tf - t0:g} s is not an integer multiple of the macro step {h:g} s")
     ctx.step = h
-    return dict(start_time=t0, stop_time=tf, step=h, coupling=coupling, order=order, divergence_bound=bound, tolerance=tol)
+    isolation = _isolation(ctx, sim, k) or "none"
+    step_timeout = ctx.number(sim, "step_timeout", k, None, positive=True)
+    return dict(start_time=t0, stop_time=tf, step=h, coupling=coupling, order=order, divergence_bound=bound, tolerance=tol,
+                isolation=isolation, step_timeout=step_timeout)
+
+
+def _isolation(ctx: Reader, table: dict, key: tuple) -> str | None:
+    """``isolation``: one of ISOLATIONS, or None when not given (or invalid: reported)."""
+    mode = ctx.string(table, "isolation", key, None)
+    if mode is not None and mode not in ISOLATIONS:
+        ctx.error(key + ("isolation",), f"expected one of {', '.join(repr(m) for m in ISOLATIONS)}, got {mode!r}"
+                  f"{suggest(mode, ISOLATIONS)}")
+        return None
+    return mode
 
 
 def _components(ctx: Reader, doc: dict) -> dict[str, ComponentSpec]:
@@ -244,6 +259,7 @@ def _component(ctx: Reader, name: str, c: Any) -> ComponentSpec | None:
     if spec.step is not None and spec.use_default_step:
         ctx.error(ck + ("use_default_step",), "give either 'step' or 'use_default_step = true', not both")
     spec.feedthrough = ctx.boolean(c, "feedthrough", ck, None)
+    spec.isolation = _isolation(ctx, c, ck)
     h = ctx.step
     if spec.step is not None and h is not None and not is_multiple(spec.step, h):
         ctx.error(ck + ("step",), f"component step {spec.step:g} s is not an integer multiple of the macro step {h:g} s")

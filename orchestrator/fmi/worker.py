@@ -1,0 +1,173 @@
+"""The worker process of an isolated component (``isolation = "process"``): one FMU instance,
+driven through a socket by :class:`uavcosim.fmi.isolated.IsolatedInstance`.
+
+Started as ``python -m uavcosim.fmi.worker SOCKET_FD MARKER_FD``. Each request is one pickled
+list of operations, run in order on a real :class:`~uavcosim.fmi.instance.Instance`; the reply
+is one pickled tuple. A macro step is one request (``set`` inputs, ``step``, then the outputs
+registered with ``prefetch``), so it costs one round trip. Log messages are sent the moment the
+FMU logs them (``("log", text)`` packets), so the last words of an FMU that then crashes reach
+the parent. Before each operation the worker writes its index into the shared marker page: if
+the FMU crashes or hangs, the parent reads there which FMI call it was in.
+
+The worker ignores SIGINT/SIGTERM/SIGHUP (the parent decides when the run ends and frees the
+instance) and dies with its parent (PR_SET_PDEATHSIG on Linux), even while hanging in an FMU.
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+import mmap
+import pickle
+import signal
+import socket
+import struct
+import sys
+
+from ..errors import RunError
+from .instance import Instance
+
+MARKER = struct.Struct("<i")  # index of the operation in progress (-1: idle); prefetch j: 1000 + j
+PREFETCH_BASE = 1000
+MAX_PACKET = 1 << 20
+
+
+class _StreamedLog(collections.deque):
+    """The instance's log, each message also sent to the parent at once."""
+
+    def __init__(self, send, maxlen):
+        super().__init__(maxlen=maxlen)
+        self._send = send
+
+    def append(self, text):
+        super().append(text)
+        self._send(("log", text))
+
+
+class _WorkerInstance(Instance):
+    """An Instance whose log is streamed to the parent (set before fmi2Instantiate can log)."""
+
+    send = None
+
+    @property
+    def log(self):
+        return self._log
+
+    @log.setter
+    def log(self, value):
+        self._log = _StreamedLog(self.send, value.maxlen)
+
+
+class Worker:
+    def __init__(self, sock: socket.socket, marker: mmap.mmap):
+        self.sock, self.marker = sock, marker
+        self.inst: Instance | None = None
+        self.table: dict[int, tuple] = {}  # key -> (function, vr array, count, buffer, size in bytes)
+        self.prefetch: list[int] = []
+
+    def send(self, obj) -> None:
+        self.sock.send(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def serve(self) -> None:
+        buf = bytearray(MAX_PACKET)
+        while True:
+            n = self.sock.recv_into(buf)
+            if n == 0:  # the parent has gone
+                return
+            ops = pickle.loads(memoryview(buf)[:n])
+            reply, done = self.run(ops)
+            MARKER.pack_into(self.marker, 0, -1)
+            self.send(("reply", *reply))
+            if done:
+                return
+
+    def run(self, ops: list) -> tuple[tuple, bool]:
+        """((results, error), done): error is None or (index, kind, detail)."""
+        results: list = []
+        for i, op in enumerate(ops):
+            MARKER.pack_into(self.marker, 0, i)
+            try:
+                res = getattr(self, "op_" + op[0])(*op[1:])
+            except RunError as exc:
+                return (results, (i, "runerror", str(exc))), False
+            except Exception as exc:
+                return (results, (i, "exc", f"{type(exc).__name__}: {exc}")), False
+            if op[0] == "free":
+                return (results + [res], None), True
+            if op[0] == "set" and res > 1:
+                return (results, (i, "status", res)), False
+            results.append(res)
+        return (results, None), False
+
+    # -- operations
+
+    def op_init(self, cm, logging_on: bool):
+        _WorkerInstance.send = self.send
+        self.inst = _WorkerInstance(cm, logging_on)
+        return None
+
+    def op_reg(self, key: int, fn_name: str, vrs: list[int], kind: str):
+        inst = self.inst
+        n = len(vrs)
+        fn = {"fmi2SetReal": inst.bare_set_real, "fmi2GetReal": inst.bare_get_real}.get(fn_name) or inst.bare(fn_name)
+        ctype = ctypes.c_double if kind == "d" else ctypes.c_int
+        buf = (ctype * max(n, 1))()
+        self.table[key] = (fn, (ctypes.c_uint * max(n, 1))(*vrs), ctypes.c_size_t(n), buf, ctypes.sizeof(ctype) * n)
+
+    def op_set(self, key: int, data: bytes) -> int:
+        fn, vr, n, buf, size = self.table[key]
+        ctypes.memmove(buf, data, size)
+        return fn(self.inst.c_obj, vr, n, buf)
+
+    def op_get(self, key: int) -> tuple[int, bytes]:
+        fn, vr, n, buf, size = self.table[key]
+        code = fn(self.inst.c_obj, vr, n, buf)
+        return code, ctypes.string_at(buf, size)
+
+    def op_prefetch(self, key: int):
+        if key not in self.prefetch:
+            self.prefetch.append(key)
+
+    def op_step(self, t: float, h: float) -> tuple[int, list]:
+        inst = self.inst
+        code = inst.bare_do_step(inst.c_obj, ctypes.c_double(t), ctypes.c_double(h), ctypes.c_int(1))
+        got = []
+        if code <= 1:
+            for j, key in enumerate(self.prefetch):
+                MARKER.pack_into(self.marker, 0, PREFETCH_BASE + j)
+                got.append((key, *self.op_get(key)))
+        return code, got
+
+    def op_call(self, method: str, args: tuple, kwargs: dict, phase: str, t: float):
+        inst = self.inst
+        inst.phase, inst.t = phase, t
+        return inst.call(method, lambda: getattr(inst.fmu, method)(*args, **kwargs))
+
+    def op_free(self, terminate: bool):
+        if self.inst is not None:
+            self.inst.terminate_and_free(terminate)
+        return None
+
+
+def _die_with_parent() -> None:
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover
+            pass
+
+
+def main(argv: list[str]) -> int:
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_IGN)
+    _die_with_parent()
+    sock = socket.socket(fileno=int(argv[0]))
+    marker = mmap.mmap(int(argv[1]), mmap.PAGESIZE)
+    worker = Worker(sock, marker)
+    worker.send(("ready",))
+    worker.serve()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,116 @@
+"""Process isolation (``isolation = "process"``): the same numbers as in process, one worker
+per isolated component, FMU errors and warnings reported as in process, the scenario keys
+validated, and canBeInstantiatedOnlyOncePerProcess lifted for isolated components."""
+from __future__ import annotations
+
+import re
+import zipfile
+
+import numpy as np
+import pytest
+
+from uavcosim.api import load_scenario, validate
+from uavcosim.engine import Execution
+from uavcosim.errors import InputError
+from uavcosim.system import load_system
+
+LOOP = """
+connections = ["s.y -> a.u", "a.y -> i.u", "f.n -> g.m", "f.odd -> g.flag"]
+[simulation]
+stop_time = 0.2
+step = 0.01
+{sim}
+[components.s]
+fmu = "{Source}"
+parameters = {{ y0 = 1.5 }}
+[components.a]
+fmu = "{Copy}"
+parameters = {{ gain = 2.0 }}
+{a}
+[components.i]
+fmu = "{Integrator}"
+{i}
+[components.f]
+fmu = "{IntBool}"
+[components.g]
+fmu = "{IntBool}"
+{g}
+[record]
+add = ["g.m", "g.flag"]
+"""
+
+
+def _scenario(write_scenario, sim="", a="", i="", g="", name="s.toml"):
+    text = LOOP.replace("{sim}", sim).replace("{a}", a).replace("{i}", i).replace("{g}", g)
+    return write_scenario(text.replace("{{", "{").replace("}}", "}"), name)
+
+
+def _run(path, out=None, force=None, overrides=()):
+    sc = load_scenario(path, overrides=overrides)
+    if force:
+        sc.force_isolation(force)
+    return Execution(load_system(sc), out).run()
+
+
+def test_isolated_components_give_the_same_rows_bit_for_bit(write_scenario):
+    inproc = _run(_scenario(write_scenario))
+    iso = _run(_scenario(write_scenario, sim='isolation = "process"', name="iso.toml"))
+    assert inproc.status == iso.status == "complete", (inproc.message, iso.message)
+    assert inproc.columns == iso.columns
+    assert np.array_equal(inproc.data, iso.data)
+    mixed = _run(_scenario(write_scenario, a='isolation = "process"', g='isolation = "process"', name="mixed.toml"))
+    assert np.array_equal(inproc.data, mixed.data)
+
+
+def test_an_fmu_error_in_a_worker_reads_as_in_process(write_scenario):
+    """fmi2DoStep's error status, the FMU's log and the time: the same message either way."""
+    msgs = []
+    for iso, name in (("", "a.toml"), ('isolation = "process"', "b.toml")):
+        r = _run(_scenario(write_scenario, a=iso, name=name), overrides=["a.fail_at=0.1"])
+        assert r.status == "failed" and r.steps_done == 10, r.message
+        msgs.append(r.message)
+    assert msgs[0] == msgs[1]
+    assert "component 'a'" in msgs[0] and "fmi2DoStep(t = 0.1" in msgs[0] and "deliberate failure" in msgs[0]
+
+
+def test_scenario_keys_are_validated_with_file_and_key(write_scenario):
+    p = _scenario(write_scenario, sim='isolation = "proces"\nstep_timeout = -1', a='isolation = 1')
+    with pytest.raises(InputError) as e:
+        load_scenario(p)
+    text = str(e.value)
+    assert "simulation.isolation: expected one of 'none', 'process', got 'proces' (did you mean 'process'?)" in text
+    assert "simulation.step_timeout: expected a number > 0, got -1" in text
+    assert "components.a.isolation: expected a string, got 1" in text
+    assert str(p) in text
+
+
+def _once_per_process(fmu, out):
+    with zipfile.ZipFile(fmu) as zin:
+        items = [(i, zin.read(i.filename)) for i in zin.infolist()]
+    with zipfile.ZipFile(out, "w") as zout:
+        for info, data in items:
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb'canBeInstantiatedOnlyOncePerProcess="false"', b'canBeInstantiatedOnlyOncePerProcess="true"', data)
+            zout.writestr(info, data)
+    return out
+
+
+def test_isolation_lifts_can_be_instantiated_only_once_per_process(write_scenario, tfmus, tmp_path):
+    once = _once_per_process(tfmus["Copy"], tmp_path / "Once.fmu")
+    text = f"""
+    connections = ["s.y -> a.u", "a.y -> b.u"]
+    [simulation]
+    stop_time = 0.05
+    step = 0.01
+    [components.s]
+    fmu = "{{Source}}"
+    [components.a]
+    fmu = "{once}"
+    [components.b]
+    fmu = "{once}"
+    """
+    problems = validate(write_scenario(text, "twice.toml"))
+    assert any("canBeInstantiatedOnlyOncePerProcess" in p.message and "isolation" in p.message for p in problems)
+    r = _run(write_scenario(text + 'isolation = "process"\n', "isolated.toml"))
+    assert r.status == "complete", r.message
+    assert np.array_equal(r.column("b.y")[:-1], r.column("s.y")[:-1])

@@ -121,7 +121,7 @@ class RunResult:
     """The outcome of :func:`run_scenario`. ``metrics`` is the metrics.json document exactly as
     written; ``execution`` the engine's result (columns, data, fault events, profile)."""
 
-    status: Literal["complete", "failed", "diverged"]
+    status: Literal["complete", "failed", "diverged", "interrupted"]
     message: str
     metrics: dict[str, Any]
     wall_time: float
@@ -140,12 +140,16 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
-    computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError.
+    computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError, as
+    does a folder another run is using (lock file ``.uavcosim.lock``). Under the CLI's signal
+    handling (:mod:`uavcosim.interrupts`) a signal ends the run as ``interrupted``.
 
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``)."""
     from . import run_outputs
     from .engine import Execution
+    from .folder_lock import FolderLock
+    from .interrupts import deferred
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
@@ -153,13 +157,15 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn)
-    run_outputs.prepare(out, sc)
-    try:
-        res = execution.run()
-    except BaseException as exc:  # interrupted (Ctrl-C) or an internal error: results.csv keeps the rows so far
-        run_outputs.interrupted(out, sc, exc)
-        raise
-    doc = run_outputs.finish(out, system, res, plots=plots)
+    with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it
+        run_outputs.prepare(out, sc)
+        try:
+            res = execution.run()
+        except BaseException as exc:  # an internal error: results.csv keeps the rows so far
+            run_outputs.interrupted(out, sc, exc)
+            raise
+        with deferred():  # a signal now waits until every output is written
+            doc = run_outputs.finish(out, system, res, plots=plots)
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
 
 

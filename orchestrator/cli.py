@@ -34,16 +34,20 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from .errors import UavcosimError
+    from .interrupts import handled
 
-    args = make_parser().parse_args(argv)
-    try:
-        return int(args._module.run(args) or 0)
-    except UavcosimError as exc:
-        print(f"uavcosim {args.command}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print(f"uavcosim {args.command}: interrupted", file=sys.stderr)
-        return 130
+    command = "?"
+    with handled():  # SIGINT/SIGTERM/SIGHUP: a message and 128 + N, never a traceback (interrupts.py)
+        try:
+            args = make_parser().parse_args(argv)
+            command = args.command
+            return int(args._module.run(args) or 0)
+        except UavcosimError as exc:
+            print(f"uavcosim {command}: error: {exc}", file=sys.stderr)
+            return exc.exit_code
+        except KeyboardInterrupt:
+            print(f"uavcosim {command}: interrupted", file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

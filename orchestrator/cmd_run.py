@@ -1,7 +1,8 @@
 """``uavcosim run SCENARIO``: run a scenario and write results.csv, metrics.json, fault events and plots.
 
 Parses the arguments, calls :func:`uavcosim.api.run_scenario`, prints the summary. Exit codes:
-0 complete, 1 failed (an FMU error, results not written), 3 diverged, 2 bad input.
+0 complete, 1 failed (an FMU error, results not written), 3 diverged, 2 bad input (or the output
+folder in use by another run), 128 + N interrupted by signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
 """
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from pathlib import Path
 from . import api
 from .cmd_build import cli_builder
 from .errors import RunError
-from .model import COUPLINGS
+from .interrupts import STOP, Interrupted
+from .model import COUPLINGS, ISOLATIONS
 
 EXIT_DIVERGED = 3
 
@@ -30,6 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary (errors still go to stderr)")
     p.add_argument("--profile", action="store_true", help="measure time inside FMI calls vs the master's own overhead")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--isolation", choices=ISOLATIONS,
+                   help="run every component's FMU in this process (none) or each in a worker process of its own "
+                        "(process), whatever the scenario says")
 
 
 def _fmt(v) -> str:
@@ -87,7 +92,12 @@ def run(args) -> int:
     quiet = args.quiet
     prog = Progress(label=Path(args.scenario).stem, enabled=not quiet)
     warn = None if quiet else (lambda msg: print(f"uavcosim run: warning: {msg}", file=sys.stderr))
+    import faulthandler
+
+    faulthandler.enable()  # an FMU that crashes this process: at least the Python stack on stderr
     sc = api.load_scenario(args.scenario, overrides=args.set, step=args.step, stop_time=args.stop_time, coupling=args.coupling)
+    if args.isolation:
+        sc.force_isolation(args.isolation)
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder)
@@ -100,4 +110,9 @@ def run(args) -> int:
     if res.status == "diverged":
         print(f"uavcosim run: {res.message}; results up to the divergence are in {out}", file=sys.stderr)
         return EXIT_DIVERGED
+    if res.status == "interrupted" or STOP.signum:  # a signal after the loop: the outputs are complete
+        exc = Interrupted(STOP.signum)
+        print(f"uavcosim run: {res.message if res.status == 'interrupted' else exc}; the results computed "
+              f"up to t = {res.t_end:g} s are in {out} (metrics.json says status '{res.status}')", file=sys.stderr)
+        return exc.exit_code
     return 0

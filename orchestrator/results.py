@@ -82,6 +82,7 @@ class BackgroundCsvWriter:
     """
 
     _HEADER = 0xFFFFFFFF
+    _END = 0xFFFFFFFE  # sent by close(): end-of-file without it means the run's process died
 
     def __init__(self, path: Path | str):
         import signal
@@ -100,7 +101,8 @@ class BackgroundCsvWriter:
             try:
                 os.close(w)
                 os.close(er)
-                signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the run, not the writer
+                for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # they stop the run, not the writer
+                    signal.signal(s, signal.SIG_IGN)
                 self._child(r)
             except BaseException as exc:  # pragma: no cover - runs in the forked process
                 code = 1
@@ -120,6 +122,7 @@ class BackgroundCsvWriter:
     def _child(self, r: int) -> None:  # pragma: no cover - runs in the forked process
         st = self._struct
         f = None  # the file is created when the header arrives (not if the run fails before)
+        ended, rows, t_last = False, 0, None
         with os.fdopen(r, "rb") as inp:
             try:
                 while True:
@@ -127,6 +130,9 @@ class BackgroundCsvWriter:
                     if len(hdr) < st.size:
                         break
                     nrows, ncols = st.unpack(hdr)
+                    if nrows == self._END:
+                        ended = True
+                        break
                     if nrows == self._HEADER:
                         f = open(self.path, "w", newline="", encoding="utf-8")
                         f.write(inp.read(ncols).decode("utf-8") + "\n")
@@ -136,12 +142,30 @@ class BackgroundCsvWriter:
                             break
                         block = np.frombuffer(data, dtype=np.float64).reshape(nrows, ncols)
                         f.write("\n".join(",".join(map(repr, row)) for row in block.tolist()) + "\n")
+                        rows, t_last = rows + nrows, float(block[-1, 0])
                     f.flush()
             finally:
                 if f is not None:
                     f.flush()
                     os.fsync(f.fileno())
                     f.close()
+        if not ended:
+            self._orphaned(rows, t_last)
+
+    def _orphaned(self, rows: int, t_last: float | None) -> None:  # pragma: no cover - runs in the forked process
+        """The run's process died without closing the file (an FMU crashed it, or it was killed)."""
+        import sys
+
+        upto = f" (up to t = {t_last:.9g} s)" if t_last is not None else ""
+        why = (f"the run's process died before the run ended (an FMU crashed it, or it was killed); {self.path} keeps "
+               f"the {rows} rows handed over{upto}. A component run with isolation = \"process\" (or `uavcosim run "
+               f"--isolation process`) would have kept the run alive: its crash ends the run as 'failed', with a message "
+               f"naming it, and metrics.json")
+        print(f"uavcosim: {why}", file=sys.stderr, flush=True)
+        try:
+            mark_incomplete(self.path.parent, why)
+        except OSError:
+            pass
 
     def _send(self, payload: bytes) -> None:
         if self._w is None:
@@ -176,6 +200,10 @@ class BackgroundCsvWriter:
     def _wait(self) -> None:
         if self._w is None:
             return
+        try:
+            os.write(self._w, self._struct.pack(self._END, 0))
+        except OSError:  # the child has gone already; its status says why
+            pass
         os.close(self._w)
         self._w = None
         _, status = os.waitpid(self._pid, 0)

@@ -21,8 +21,11 @@ def prepare(out_dir: Path, sc: Scenario) -> None:
 
 
 def interrupted(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
-    why = f"interrupted: {type(exc).__name__}: {exc}"
-    write_metrics(out_dir / METRICS_JSON, {"scenario": str(sc.path), "name": sc.name, "status": "failed", "message": why})
+    from .interrupts import Interrupted
+
+    status = "interrupted" if isinstance(exc, Interrupted) else "failed"
+    why = str(exc) if isinstance(exc, Interrupted) else f"interrupted: {type(exc).__name__}: {exc}"
+    write_metrics(out_dir / METRICS_JSON, {"scenario": str(sc.path), "name": sc.name, "status": status, "message": why})
     mark_incomplete(out_dir, why)
 
 

@@ -30,6 +30,7 @@ import time as _time
 import numpy as np
 
 from ..fmi.instance import Instance
+from ..interrupts import STOP, Interrupted
 from ..system import System
 from .manipulators import Manipulators
 from .plan import Layout, Plan, group
@@ -209,7 +210,8 @@ def record_row(recorder, sig: np.ndarray, rec_idx: np.ndarray, slow_rec: list, t
 def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps: int, jacobi: bool,
              recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState) -> str | None:
     """The macro steps 0 .. n_steps-1: the one FMI call sequence. Returns the divergence message
-    (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed.
+    (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed; a signal
+    (:data:`uavcosim.interrupts.STOP`, set by the handler) raises Interrupted after the step it came in.
 
     One function on purpose, and longer than the others: it runs 6000 x 4 times per paper run,
     so everything is a local, nothing is a call that need not be, and each FMI status is handled
@@ -223,6 +225,7 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
     take = np.take
     t_c = ctypes.c_double(0.0)
     ONE = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
+    stop = STOP
     state.loop_t0 = _time.perf_counter()
     for k in range(n_steps):
         t = t0 + k * h
@@ -284,6 +287,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
             if ratio == 1 or (k + 1) % ratio == 0:
                 sig[lo:hi] = sig[nlo:nhi]
         state.k_done = k + 1
+        if stop.signum:
+            raise Interrupted(stop.signum, f"at t = {t0 + (k + 1) * h:.9g} s, after {k + 1} macro steps")
         if progress is not None and k % prog_every == 0:
             progress(k, n_steps)
     return None

@@ -17,9 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import interrupts
 from ..errors import RunError
 from ..fmi.instance import Instance
 from ..fmi.isolated import IsolatedInstance
+from ..interrupts import Interrupted
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from ..system import System
 from . import algorithm
@@ -30,7 +32,7 @@ from .plan import make_layout, make_plan, time_at
 
 @dataclass
 class ExecutionResult:
-    status: str  # complete | failed | diverged
+    status: str  # complete | failed | diverged | interrupted
     message: str
     columns: list[str]
     data: np.ndarray
@@ -111,21 +113,23 @@ class Execution:
         self._recorder: Recorder | None = None  # set by _steps once recording can start
         writer = None
         reraise: BaseException | None = None
-        try:
-            if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
-                self.out_dir.mkdir(parents=True, exist_ok=True)
-                writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
-            for name in sc.components:
-                cm = self.system.components[name]
-                if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
-                    insts[name] = IsolatedInstance(cm, self.logging_on, timeout=sc.step_timeout)
-                else:
-                    insts[name] = Instance(cm, self.logging_on)
-            self._steps(insts, manipulators, writer, out, state)
-        except (RunError, KeyboardInterrupt, Exception) as exc:
-            reraise = self._on_error(exc, out)
-        finally:
-            self._finish(writer, insts, out)
+        with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
+            try:
+                if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
+                    self.out_dir.mkdir(parents=True, exist_ok=True)
+                    writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                for name in sc.components:
+                    cm = self.system.components[name]
+                    if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
+                        insts[name] = IsolatedInstance(cm, self.logging_on, timeout=sc.step_timeout)
+                    else:
+                        insts[name] = Instance(cm, self.logging_on)
+                    interrupts.check(f"while loading the FMUs (after '{name}')")
+                self._steps(insts, manipulators, writer, out, state)
+            except (RunError, KeyboardInterrupt, Exception) as exc:
+                reraise = self._on_error(exc, out)
+            finally:
+                self._finish(writer, insts, out)
         events = manipulators.events()
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
@@ -154,6 +158,7 @@ class Execution:
         if writer is not None:
             writer.start(layout.columns)
         algorithm.initialise(self.system, self.plan, insts, slots, layout, sig, t0, tf)
+        interrupts.check("during initialisation")
         rec_idx = np.array(layout.rec_idx, dtype=np.intp)
         n_fast = len(layout.rec_idx)
         slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
@@ -185,14 +190,16 @@ class Execution:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
         recorder = self._recorder
         reraise = None
-        if isinstance(exc, RunError):
+        if isinstance(exc, Interrupted):  # a signal at a boundary: every computed row is kept
+            out.status, out.message = "interrupted", str(exc)
+        elif isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)
         else:
             out.status, out.message = "failed", f"interrupted: {type(exc).__name__}: {exc}"
             reraise = exc
         if recorder is not None:
             bad = recorder.check_and_flush()
-            if bad and reraise is None:  # the values had already left the bound before the FMU gave up
+            if bad and isinstance(exc, RunError):  # the values had already left the bound before the FMU gave up
                 out.status, out.message = "diverged", f"diverged: {bad} (then: {exc})"
                 out.k_done = int(round((recorder.bad_t - self.sc.start_time) / self.sc.step))
         return reraise

@@ -31,6 +31,7 @@ class Recorder:
         self.blocks: list[np.ndarray] = []
         self.nb = 0  # rows filled
         self.checked = 0  # rows already checked for divergence
+        self.handed = 0  # rows already handed to the writer (at each check: a crash loses at most CHECK_ROWS)
         self.bad_t: float | None = None
 
     def check(self) -> str | None:
@@ -42,25 +43,38 @@ class Recorder:
         blk = self.batch[lo:nb, 1:]
         ok = np.abs(blk) <= self.bound  # False for nan too
         if ok.all():
+            self._hand_over(nb)
             return None
         i, j = np.argwhere(~ok)[0]
         self.nb = self.checked = lo + int(i) + 1
         self.bad_t = float(self.tcol[lo + i])
         return f"'{self.columns[j + 1]}' = {float(blk[i, j])!r} at t = {self.bad_t:.9g} s (bound {self.bound:g})"
 
+    def _hand_over(self, nb: int) -> None:
+        """Rows up to ``nb`` (checked) to the writer now: if this process dies (an FMU crashes in it),
+        the forked writer still writes them."""
+        if nb > self.handed:
+            self._write(self.batch[self.handed:nb])
+            self.handed = nb
+
+    def _write(self, block: np.ndarray) -> None:
+        """A writer that fails is dropped (its RunError propagates once)."""
+        if self.writer is not None:
+            try:
+                self.writer.write_block(block)
+            except RunError:
+                self.writer = None
+                raise
+
     def flush(self) -> None:
-        """Keep the filled rows and hand them to the writer. A writer that fails is dropped (its
-        RunError propagates once); the rows stay kept for the metrics."""
-        blk = self.batch[:self.nb].copy() if self.nb else None
-        self.nb = self.checked = 0
+        """Keep the filled rows (for the metrics) and hand those not handed yet to the writer."""
+        nb, handed = self.nb, self.handed
+        blk = self.batch[:nb].copy() if nb else None
+        self.nb = self.checked = self.handed = 0
         if blk is not None:
             self.blocks.append(blk)
-            if self.writer is not None:
-                try:
-                    self.writer.write_block(blk)
-                except RunError:
-                    self.writer = None
-                    raise
+            if nb > handed:
+                self._write(blk[handed:])
 
     def check_and_flush(self) -> str | None:
         bad = self.check()

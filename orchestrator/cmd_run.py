@@ -94,7 +94,10 @@ def run(args) -> int:
     warn = None if quiet else (lambda msg: print(f"uavcosim run: warning: {msg}", file=sys.stderr))
     import faulthandler
 
-    faulthandler.enable()  # an FMU that crashes this process: at least the Python stack on stderr
+    try:
+        faulthandler.enable()  # an FMU that crashes this process: at least the Python stack on stderr
+    except (AttributeError, ValueError, OSError):  # stderr without a file descriptor (captured)
+        pass
     sc = api.load_scenario(args.scenario, overrides=args.set, step=args.step, stop_time=args.stop_time, coupling=args.coupling)
     if args.isolation:
         sc.force_isolation(args.isolation)

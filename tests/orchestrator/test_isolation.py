@@ -114,3 +114,41 @@ def test_isolation_lifts_can_be_instantiated_only_once_per_process(write_scenari
     r = _run(write_scenario(text + 'isolation = "process"\n', "isolated.toml"))
     assert r.status == "complete", r.message
     assert np.array_equal(r.column("b.y")[:-1], r.column("s.y")[:-1])
+
+
+def _second_build_of_copy(tmp_path):
+    """The Copy test FMU built again from a changed source (same class, module and modelIdentifier):
+    its y is gain*u + 100."""
+    import fmu_tools
+
+    src = (fmu_tools.FIXTURES / "Copy.py").read_text(encoding="utf-8")
+    changed = src.replace("self.y = self.gain * self.u", "self.y = self.gain * self.u + 100.0")
+    assert changed != src
+    d = tmp_path / "second_build"
+    d.mkdir()
+    (d / "Copy.py").write_text(changed, encoding="utf-8")
+    from pythonfmu import FmuBuilder
+
+    return FmuBuilder.build_FMU(d / "Copy.py", dest=d)
+
+
+def test_two_builds_of_one_fmu_run_side_by_side_when_isolated(write_scenario, tmp_path):
+    second = _second_build_of_copy(tmp_path)
+    text = f"""
+    connections = ["s.y -> a.u", "s.y -> b.u"]
+    [simulation]
+    stop_time = 0.05
+    step = 0.01
+    isolation = "process"
+    [components.s]
+    fmu = "{{Source}}"
+    [components.a]
+    fmu = "{{Copy}}"
+    [components.b]
+    fmu = "{second}"
+    """
+    r = _run(write_scenario(text, "builds.toml"))
+    assert r.status == "complete", r.message
+    u = r.column("s.y")[:-1]
+    assert np.array_equal(r.column("a.y")[:-1], u)  # each instance runs its own build's code
+    assert np.array_equal(r.column("b.y")[:-1], u + 100.0)

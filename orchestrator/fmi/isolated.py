@@ -113,7 +113,13 @@ class _Channel:
         except subprocess.TimeoutExpired:  # pragma: no cover
             pass
 
-    def close(self) -> None:
+    def close(self, grace: float = 0.0) -> None:
+        """Let the worker exit by itself within ``grace`` seconds, else kill it; free the channel."""
+        if grace:
+            try:
+                self.proc.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                pass
         self.kill()
         self.sock.close()
         self.marker.close()
@@ -288,13 +294,15 @@ class IsolatedInstance(Instance):
         if ch is None:
             return
         self._ch = None
+        grace = 0.0
         if ch.proc.poll() is None:
             try:
                 ch.sock.send(pickle.dumps([("free", terminate)]))
                 ch.receive(FREE_TIMEOUT, self._on_log)
+                grace = FREE_TIMEOUT  # freed: it exits by itself
             except (WorkerDied, OSError):
                 pass
-        ch.close()
+        ch.close(grace)
         self.fmu = None
 
 

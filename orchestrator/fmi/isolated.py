@@ -27,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from types import SimpleNamespace
 
 from ..errors import RunError
 from .instance import Instance
@@ -160,7 +161,7 @@ class IsolatedInstance(Instance):
         self._ch = _Channel(cm.name)
         try:
             self._expect_ready()
-            self.request([("init", cm, logging_on)], "fmi2Instantiate")
+            self.request([("init", _what_the_worker_needs(cm), logging_on)], "fmi2Instantiate")
         except RunError:
             self._ch.close()
             raise
@@ -306,13 +307,15 @@ class IsolatedInstance(Instance):
         self.fmu = None
 
 
+def _what_the_worker_needs(cm) -> SimpleNamespace:
+    """The part of a ComponentModel an Instance reads (small whatever the model description's size:
+    one request is one socket packet)."""
+    md = cm.md
+    return SimpleNamespace(name=cm.name, path=cm.path, md=SimpleNamespace(
+        guid=md.guid, coSimulation=SimpleNamespace(modelIdentifier=md.coSimulation.modelIdentifier),
+        logCategories=[SimpleNamespace(name=c.name) for c in (md.logCategories or [])]))
+
+
 def _fmi_name(method: str) -> str:
     """fmpy's method name as the FMI function (``setupExperiment`` -> ``fmi2SetupExperiment``)."""
     return "fmi2" + method[:1].upper() + method[1:]
-
-
-def worker_pid(inst: Instance) -> int | None:
-    """The worker's process id of an isolated instance (None in process), for tests and messages."""
-    ch = getattr(inst, "_ch", None)
-    return ch.proc.pid if ch is not None else None
-

@@ -116,6 +116,22 @@ def test_isolation_lifts_can_be_instantiated_only_once_per_process(write_scenari
     assert np.array_equal(r.column("b.y")[:-1], r.column("s.y")[:-1])
 
 
+def test_a_simulink_style_export_declared_once_per_process_runs_twice_isolated(write_scenario, c_fmu, tmp_path):
+    once = _once_per_process(c_fmu, tmp_path / "PositionPD_slx.fmu")
+    text = f"""
+    [simulation]
+    stop_time = 0.05
+    [components.p1]
+    fmu = "{once}"
+    [components.p2]
+    fmu = "{once}"
+    """
+    assert any("canBeInstantiatedOnlyOncePerProcess" in p.message for p in validate(write_scenario(text, "slx.toml")))
+    r = _run(write_scenario(text, "slx_iso.toml"), force="process")
+    assert r.status == "complete" and r.steps_done == 10, r.message
+    assert r.columns.count("p1.cmd.thrust") == r.columns.count("p2.cmd.thrust") == 1
+
+
 def _second_build_of_copy(tmp_path):
     """The Copy test FMU built again from a changed source (same class, module and modelIdentifier):
     its y is gain*u + 100."""

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .fmi.model_description import capability_findings, output_feedthrough, read_model_description, unit_of
+from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
 from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared_range
 from .fmi.types import kind as type_kind
 from .fmi.units import compare_units
@@ -279,6 +279,9 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
             problems.append(Problem("error", msg))
             continue
         cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
+        if sc.isolation_of(name) == "process" and is_fmi3(md):  # the worker drives FMI 2.0 instances only
+            problems.append(Problem("error", f"{where('isolation')}: {path.name} is an FMI 3.0 FMU; isolation = \"process\" "
+                                    f"supports FMI 2.0 components only (run it with isolation = \"none\")"))
         if cm.ratio > 1 and sc.n_steps % cm.ratio:
             key = "step" if spec.step is not None else "use_default_step"
             problems.append(Problem("error", f"{where(key)}: the run ({sc.stop_time - sc.start_time:g} s) is not a whole number of "
@@ -287,9 +290,11 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
     for name, cm in comps.items():
         by_path.setdefault(cm.path.resolve(), []).append(name)
     for path, names in by_path.items():
-        if len(names) > 1 and comps[names[0]].md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
-            problems.append(Problem("error", f"{sc.where('components', names[1], 'fmu')}: {path.name} declares canBeInstantiatedOnlyOncePerProcess=\"true\"; "
-                                    f"it cannot be used for both {', '.join(repr(n) for n in names)}"))
+        here = [n for n in names if sc.isolation_of(n) == "none"]  # an isolated instance has a process of its own
+        if len(here) > 1 and comps[names[0]].md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
+            problems.append(Problem("error", f"{sc.where('components', here[1], 'fmu')}: {path.name} declares canBeInstantiatedOnlyOncePerProcess=\"true\"; "
+                                    f"it cannot be used for both {', '.join(repr(n) for n in here)} in one process "
+                                    f"(give all but one of them isolation = \"process\")"))
     return comps
 
 

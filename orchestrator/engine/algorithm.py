@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import RunError
 from ..fmi.instance import Instance
 from ..fmi.types import INTEGER_RANGES, declared_range, kind
+from ..interrupts import STOP, Interrupted
 from ..system import System
 from .manipulators import Manipulators
 from .plan import Layout, Plan, group
@@ -245,7 +246,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
              recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState,
              k_start: int = 0, save_k: int = -1, on_save=None) -> str | None:
     """The macro steps k_start .. n_steps-1: the one FMI call sequence. Returns the divergence message
-    (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed.
+    (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed; a signal
+    (:data:`uavcosim.interrupts.STOP`, set by the handler) raises Interrupted after the step it came in.
     At step ``save_k`` (before anything of it happens) ``on_save(k)`` writes a checkpoint and
     returns the next index to save at (-1: none): one integer comparison per step.
 
@@ -262,6 +264,7 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
     t_c = ctypes.c_double(0.0)
     ONE = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
     state.k_done = k_start
+    stop = STOP
     state.loop_t0 = _time.perf_counter()
     for k in range(k_start, n_steps):
         if k == save_k:
@@ -325,6 +328,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
             if ratio == 1 or (k + 1) % ratio == 0:
                 sig[lo:hi] = sig[nlo:nhi]
         state.k_done = k + 1
+        if stop.signum:
+            raise Interrupted(stop.signum, f"at t = {t0 + (k + 1) * h:.9g} s, after {k + 1} macro steps")
         if progress is not None and k % prog_every == 0:
             progress(k, n_steps)
     return None

@@ -91,9 +91,14 @@ def save_indices(sc: Scenario, times: Iterable[float], after: int = -1) -> list[
 
 
 def require_serializable(system: System, why: str) -> None:
-    """Every component must declare canGetAndSetFMUstate and canSerializeFMUstate."""
+    """Every component must declare canGetAndSetFMUstate and canSerializeFMUstate, and run in
+    this process (an isolated FMU's state lives in its worker process)."""
     bad = []
     for name, cm in system.components.items():
+        if system.scenario.isolation_of(name) == "process":
+            bad.append(f"component '{name}' ({cm.path}) runs with isolation = \"process\", whose FMU state "
+                       f"cannot be saved or restored (run it with isolation = \"none\")")
+            continue
         cs = cm.md.coSimulation
         missing = [f'{cap}="false"' for cap in ("canGetAndSetFMUstate", "canSerializeFMUstate") if not getattr(cs, cap, False)]
         if missing:

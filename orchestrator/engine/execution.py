@@ -17,10 +17,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import interrupts
 from ..errors import RunError, Terminated
 from ..fmi.instance import Instance
 from ..fmi.instance3 import Instance3
+from ..fmi.isolated import IsolatedInstance
 from ..fmi.model_description import is_fmi3
+from ..interrupts import Interrupted
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from ..system import System
 from . import algorithm
@@ -31,7 +34,7 @@ from .plan import make_layout, make_plan, time_at
 
 @dataclass
 class ExecutionResult:
-    status: str  # complete | failed | diverged | terminated
+    status: str  # complete | failed | diverged | terminated | interrupted
     message: str
     columns: list[str]
     data: np.ndarray
@@ -115,18 +118,23 @@ class Execution:
         self._recorder: Recorder | None = None  # set by _steps once recording can start
         writer = None
         reraise: BaseException | None = None
-        try:
-            if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
-                self.out_dir.mkdir(parents=True, exist_ok=True)
-                writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
-            for name in sc.components:
-                cm = self.system.components[name]
-                insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)  # chosen once per component
-            self._steps(insts, manipulators, writer, out, state)
-        except (RunError, KeyboardInterrupt, Exception) as exc:
-            reraise = self._on_error(exc, out)
-        finally:
-            self._finish(writer, insts, out)
+        with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
+            try:
+                if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
+                    self.out_dir.mkdir(parents=True, exist_ok=True)
+                    writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                for name in sc.components:
+                    cm = self.system.components[name]
+                    if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
+                        insts[name] = IsolatedInstance(cm, self.logging_on, timeout=sc.step_timeout)
+                    else:  # chosen once per component (FMI 3.0 with isolation is refused by load_system)
+                        insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)
+                    interrupts.check(f"while loading the FMUs (after '{name}')")
+                self._steps(insts, manipulators, writer, out, state)
+            except (RunError, KeyboardInterrupt, Exception) as exc:
+                reraise = self._on_error(exc, out)
+            finally:
+                self._finish(writer, insts, out)
         events = manipulators.events()
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
@@ -165,6 +173,7 @@ class Execution:
         if writer is not None:
             writer.start(layout.columns)
         algorithm.initialise(self.system, self.plan, insts, slots, layout, sig, t0, tf)
+        interrupts.check("during initialisation")
         rec_idx = np.array(layout.rec_idx, dtype=np.intp)
         n_fast = len(layout.rec_idx)
         slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
@@ -203,6 +212,8 @@ class Execution:
         reraise = None
         if isinstance(exc, Terminated):  # a component ended the simulation: rows up to that step, not a failure
             out.status, out.message = "terminated", str(exc)
+        elif isinstance(exc, Interrupted):  # a signal at a boundary: every computed row is kept
+            out.status, out.message = "interrupted", str(exc)
         elif isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)
         else:
@@ -210,7 +221,7 @@ class Execution:
             reraise = exc
         if recorder is not None:
             bad = recorder.check_and_flush()
-            if bad and reraise is None:  # the values had already left the bound before the FMU gave up
+            if bad and isinstance(exc, RunError):  # the values had already left the bound before the FMU gave up
                 out.status, out.message = "diverged", f"diverged: {bad} (then: {exc})"
                 out.k_done = int(round((recorder.bad_t - self.sc.start_time) / self.sc.step))
         return reraise

@@ -278,3 +278,10 @@ def test_info_check_and_export_ssp_accept_or_explain_fmi3(scenario, zoo3, tmp_pa
     path = torque(scenario, "TorquePass3", "tq")
     with pytest.raises(InputError, match="TorquePass3.fmu is an FMI 3.0 FMU; an SSP 1.0 package describes FMI 2.0 components"):
         api.export_ssp(path, tmp_path / "x.ssp")
+
+
+def test_an_fmi3_component_with_process_isolation_is_refused_before_running(scenario):
+    path = src_p3(scenario, ["src.y -> p3.f64_in"], 'isolation = "process"\n')
+    found = messages(path)
+    assert any(m.startswith("error") and "components.p3.isolation" in m and "is an FMI 3.0 FMU" in m
+               and "FMI 2.0 components only" in m for m in found), found

@@ -152,14 +152,19 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
-    execution = Execution(system, out, profile=profile, progress=progress, warn=warn)
+    execution = Execution(system, out, profile=profile, progress=progress, warn=warn,
+                          needed_columns=run_outputs.needed_columns(sc))
     run_outputs.prepare(out, sc)
     try:
         res = execution.run()
     except BaseException as exc:  # interrupted (Ctrl-C) or an internal error: results.csv keeps the rows so far
         run_outputs.interrupted(out, sc, exc)
         raise
-    doc = run_outputs.finish(out, system, res, plots=plots)
+    try:
+        doc = run_outputs.finish(out, system, res, plots=plots)
+    finally:
+        if res.store is not None:  # later reads of res.execution go to results.csv
+            res.store.remove()
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
 
 

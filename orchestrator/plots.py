@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+MAX_POINTS = 50_000  # per line; a longer run is drawn with every n-th sample (a figure has ~1000 pixels)
+
 
 def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "",
                events: list[dict] | None = None) -> list[Path]:
@@ -27,6 +29,9 @@ def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: 
         m = np.ones(t.shape, dtype=bool)
         if p.window:
             m = (t >= p.window[0]) & (t <= p.window[1])
+        m = np.flatnonzero(m)
+        if len(m) > MAX_POINTS:
+            m = m[::-(-len(m) // MAX_POINTS)]
         for ax, panel in zip(axes[:, 0], p.panels):
             for var in panel:
                 ax.plot(t[m], get(var)[m], label=var, linewidth=1.2)

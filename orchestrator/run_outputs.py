@@ -30,12 +30,11 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
     """Metrics and plots of a finished run (whatever its status); returns metrics.json's document."""
     sc = system.scenario
     data = summary_of(sc, res)
-    if len(res.data):
-        t = res.data[:, 0]
-        cols = {c: i for i, c in enumerate(res.columns)}
+    if res.rows:
+        t = res.column("time")
 
-        def get(name: str) -> np.ndarray:
-            return res.data[:, cols[system.column(name)]]
+        def get(name: str) -> np.ndarray:  # one column at a time: a long run's rows are not all in memory
+            return res.column(system.column(name))
 
         try:
             data["metrics"] = _metrics.compute(sc.metrics, t, get)
@@ -57,6 +56,15 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
     else:
         mark_incomplete(out_dir, f"{res.status}: {res.message}")
     return data
+
+
+def needed_columns(sc: Scenario) -> list[str]:
+    """The variables metrics.json and the plots read after the run."""
+    names = list(sc.metrics.variables())
+    for p in sc.plots:
+        for panel in p.panels:
+            names += list(panel)
+    return names
 
 
 def summary_of(sc: Scenario, res) -> dict[str, Any]:

@@ -23,16 +23,20 @@ from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_ev
 from ..system import System
 from . import algorithm
 from .manipulators import Manipulators
-from .observers import Profiler, Recorder
+from .observers import ColumnStore, Profiler, Recorder
 from .plan import make_layout, make_plan, time_at
 
 
 @dataclass
 class ExecutionResult:
+    """A run's outcome. The recorded rows are ``data`` (in memory for a run without files; read
+    back from results.csv on first use otherwise); ``column(name)`` of a column the metrics or
+    plots need reads only that column (:class:`~uavcosim.engine.observers.ColumnStore`)."""
+
     status: str  # complete | failed | diverged
     message: str
     columns: list[str]
-    data: np.ndarray
+    rows_in_memory: np.ndarray | None  # None: the rows are in results_csv only
     wall_time: float
     steps_done: int
     n_steps: int
@@ -44,13 +48,31 @@ class ExecutionResult:
     warnings: list[str] = field(default_factory=list)
     profile: dict[str, Any] | None = None
     loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
+    rows: int = 0  # rows recorded
+    results_csv: Path | None = None
+    store: ColumnStore | None = None
+
+    @property
+    def data(self) -> np.ndarray:
+        if self.rows_in_memory is None:
+            self.rows_in_memory = read_rows(self.results_csv, len(self.columns), self.rows)
+        return self.rows_in_memory
 
     @property
     def simulated_time(self) -> float:
-        return self.t_end - (self.data[0, 0] if len(self.data) else self.t_end)
+        return self.t_end - (self.column("time")[0] if self.rows else self.t_end)
 
     def column(self, name: str) -> np.ndarray:
+        if self.rows_in_memory is None and self.store is not None and name in self.store:
+            return self.store.column(name)
         return self.data[:, self.columns.index(name)]
+
+
+def read_rows(path: Path | None, n_columns: int, n_rows: int) -> np.ndarray:
+    """results.csv's rows (exact: written in shortest round-trip form)."""
+    if path is None or n_rows == 0:
+        return np.zeros((0, max(1, n_columns)))
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=n_rows)
 
 
 class _Outcome:
@@ -76,7 +98,8 @@ class Execution:
 
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
-                 logging_on: bool = True, background_writer: bool | None = None):
+                 logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
+                 needed_columns: list[str] | None = None):
         self.system = system
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
@@ -85,6 +108,9 @@ class Execution:
         self.warn_cb = warn
         self.logging_on = logging_on
         self.background_writer = background_writer  # None: a forked writer process where possible
+        # rows in memory only without results.csv (unless asked): a long run must not grow in memory
+        self.keep_rows = self.out_dir is None if keep_rows is None else keep_rows
+        self.needed_columns = needed_columns or []  # kept in a ColumnStore when the rows are not
         self.plan = make_plan(system)
         self.layout = make_layout(system, self.plan)
         self.warnings: list[str] = []
@@ -125,12 +151,19 @@ class Execution:
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         if reraise is not None:
+            if self._recorder is not None and self._recorder.store is not None:
+                self._recorder.store.remove()
             raise reraise
         columns = self.layout.columns
         recorder = self._recorder
-        data = recorder.data() if recorder is not None else np.zeros((0, max(1, len(columns))))
+        data = recorder.data() if recorder is not None and recorder.keep else None
+        if data is None and self.out_dir is None:
+            data = np.zeros((0, max(1, len(columns))))
         return ExecutionResult(
-            status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
+            status=out.status, message=out.message, columns=columns, rows_in_memory=data,
+            wall_time=_time.perf_counter() - wall0, rows=recorder.n_flushed if recorder is not None else 0,
+            results_csv=self.out_dir / RESULTS_CSV if self.out_dir is not None else None,
+            store=recorder.store if recorder is not None else None,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time,
@@ -152,7 +185,10 @@ class Execution:
         rec_idx = np.array(layout.rec_idx, dtype=np.intp)
         n_fast = len(layout.rec_idx)
         slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
-        recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer)
+        store = None
+        if not self.keep_rows and self.out_dir is not None:
+            store = ColumnStore(self.out_dir, layout.columns, [self.system.column(n) for n in self.needed_columns])
+        recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer, keep=self.keep_rows, store=store)
         rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
         bad = None
         try:

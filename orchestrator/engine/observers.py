@@ -4,7 +4,10 @@ the profiler. Progress is a plain callback ``progress(k, n_steps)`` (e.g.
 """
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time as _time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,12 +17,15 @@ from ..errors import RunError
 
 class Recorder:
     """Recorded rows between flushes: a preallocated batch, checked for divergence every few rows
-    and handed to the writer (and kept for the metrics) when full or at the end."""
+    and handed to the writer when full or at the end. The flushed rows are kept in memory only
+    when ``keep`` (a run without results.csv); ``store`` receives the columns the metrics and
+    plots need, so a long run with a file does not grow in memory."""
 
     FLUSH_ROWS = 500  # rows per write to results.csv
     CHECK_ROWS = 25  # rows per divergence check (a multiple divides FLUSH_ROWS)
 
-    def __init__(self, columns: list[str], n_recorded: int, bound: float, writer, rows: int | None = None):
+    def __init__(self, columns: list[str], n_recorded: int, bound: float, writer, rows: int | None = None,
+                 keep: bool = True, store: ColumnStore | None = None):
         rows = rows or self.FLUSH_ROWS
         self.columns = columns
         self.batch = np.empty((rows, len(columns)))
@@ -29,6 +35,9 @@ class Recorder:
         self.bound = bound
         self.writer = writer
         self.blocks: list[np.ndarray] = []
+        self.keep = keep
+        self.store = store
+        self.n_flushed = 0  # rows handed on so far
         self.nb = 0  # rows filled
         self.checked = 0  # rows already checked for divergence
         self.bad_t: float | None = None
@@ -50,16 +59,23 @@ class Recorder:
 
     def flush(self) -> None:
         """Keep the filled rows and hand them to the writer. A writer that fails is dropped (its
-        RunError propagates once); the rows stay kept for the metrics."""
+        RunError propagates once) and the rows it could not take are kept in memory."""
         blk = self.batch[:self.nb].copy() if self.nb else None
         self.nb = self.checked = 0
         if blk is not None:
-            self.blocks.append(blk)
+            self.n_flushed += len(blk)
+            if self.keep:
+                self.blocks.append(blk)
+            if self.store is not None:
+                self.store.append(blk)
             if self.writer is not None:
                 try:
                     self.writer.write_block(blk)
-                except RunError:
+                except RunError:  # from now on the rows have no file: keep them in memory
                     self.writer = None
+                    if not self.keep:
+                        self.keep = True
+                        self.blocks.append(blk)
                     raise
 
     def check_and_flush(self) -> str | None:
@@ -69,6 +85,41 @@ class Recorder:
 
     def data(self) -> np.ndarray:
         return np.vstack(self.blocks) if self.blocks else np.zeros((0, max(1, len(self.columns))))
+
+
+class ColumnStore:
+    """Some columns of the recorded rows, each appended to its own raw float64 file as the run
+    goes and read back whole, one at a time, afterwards: the values are the recorded ones bit for
+    bit (so metrics over them equal metrics over rows kept in memory), and memory holds a few
+    columns at a time instead of every row. Lives in a hidden temporary folder that
+    :meth:`remove` deletes."""
+
+    def __init__(self, parent: Path, columns: list[str], wanted: list[str]):
+        index = {c: i for i, c in enumerate(columns)}
+        self.wanted = [c for c in dict.fromkeys(["time", *wanted]) if c in index]
+        self.idx = [index[c] for c in self.wanted]
+        parent.mkdir(parents=True, exist_ok=True)
+        self.dir = Path(tempfile.mkdtemp(prefix=".columns-", dir=parent))
+        self.files = {c: open(self.dir / f"{i}.f64", "wb") for i, c in enumerate(self.wanted)}
+        self.rows = 0
+
+    def append(self, block: np.ndarray) -> None:
+        for c, i in zip(self.wanted, self.idx):
+            self.files[c].write(np.ascontiguousarray(block[:, i]).tobytes())
+        self.rows += len(block)
+
+    def __contains__(self, column: str) -> bool:
+        return column in self.files and not self.files[column].closed
+
+    def column(self, column: str) -> np.ndarray:
+        f = self.files[column]
+        f.flush()
+        return np.fromfile(f.name, dtype=np.float64)
+
+    def remove(self) -> None:
+        for f in self.files.values():
+            f.close()
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 class Profiler:

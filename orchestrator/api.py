@@ -63,9 +63,11 @@ class Validation:
 
 def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, overrides: Overrides = (),
                    step: float | None = None, stop_time: float | None = None, coupling: str | None = None,
-                   builder: ComponentBuilder | None = None) -> Validation:
+                   builder: ComponentBuilder | None = None, allow_large_output: bool = False) -> Validation:
     """Everything checkable before instantiating anything: the scenario, then against the FMUs'
-    model descriptions, then the plan. InputError only for a file that cannot be read at all."""
+    model descriptions, then the plan and the size of results.csv (a warning above
+    LARGE_OUTPUT_BYTES, an error above OUTPUT_LIMIT_BYTES unless ``allow_large_output``).
+    InputError only for a file that cannot be read at all."""
     from .engine.plan import make_plan
     from .errors import RunError
     from .load import load
@@ -77,6 +79,8 @@ def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, ove
         sc, problems = load(path_or_scenario, overrides=overrides, step=step, stop_time=stop_time, coupling=coupling)
     if sc is None:
         return Validation(problems, None)
+    if resolve_fmu_dir(fmu_dir).is_file():
+        return Validation(problems + [Problem("error", f"--fmu-dir {resolve_fmu_dir(fmu_dir)}: is a file; expected the folder of the built FMUs")], sc)
     if builder is not None:
         try:
             ensure_components(sc, fmu_dir, builder)
@@ -90,7 +94,22 @@ def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, ove
         plan = make_plan(system)
     except RunError as exc:  # a connection the master cannot carry
         return Validation(problems + [Problem("error", str(exc))], sc, system)
-    return Validation(problems, sc, system, plan)
+    return Validation(problems + output_problems(system, plan, allow_large_output), sc, system, plan)
+
+
+def output_problems(system, plan, allow_large_output: bool) -> list[Problem]:
+    """results.csv's expected size: said when large, refused beyond the limit unless allowed."""
+    from .engine.plan import expected_output
+    from .model import LARGE_OUTPUT_BYTES, OUTPUT_LIMIT_BYTES
+
+    est = expected_output(system, plan)
+    where = f"{system.scenario.path}: simulation.stop_time = {system.scenario.stop_time:g} s"
+    if est.bytes > OUTPUT_LIMIT_BYTES and not allow_large_output:
+        return [Problem("error", f"{where}: {est}, more than the limit of {OUTPUT_LIMIT_BYTES / 1e9:g} GB; pass "
+                                 "--allow-large-output (API: allow_large_output=True), or record less ([record] interval, variables)")]
+    if est.bytes > LARGE_OUTPUT_BYTES:
+        return [Problem("warning", f"{where}: {est}")]
+    return []
 
 
 def validate(path_or_scenario: Path | str | Scenario, **kw) -> list[Problem]:
@@ -106,6 +125,8 @@ def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -
     bare = sorted({c.builtin for c in sc.components.values() if c.builtin})
     if not bare:
         return
+    if Path(fmu_dir).exists() and not Path(fmu_dir).is_dir():
+        raise InputError(f"--fmu-dir {fmu_dir}: is a file; expected the folder of the built FMUs")
     if builder is not None:
         builder(bare, Path(fmu_dir))
     missing = sorted({c.builtin for c in sc.components.values() if c.builtin and not c.resolve_fmu(fmu_dir).is_file()})
@@ -114,6 +135,20 @@ def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -
             f"{sc.path}: component FMU(s) {', '.join(missing)} not found in {fmu_dir}; run `uavcosim build` first "
             "(or pass --fmu-dir / set UAVCOSIM_FMU_DIR)"
         )
+
+
+def check_out_dir(out: Path) -> None:
+    """The output folder is a folder we can write (or can be created), before anything runs."""
+    import os
+
+    for p in (out, *out.parents):
+        if p.exists():
+            if not p.is_dir():
+                what = "is a file" if p == out else f"is under {p}, which is a file"
+                raise InputError(f"--out {out}: {what}; expected a folder for the results")
+            if not os.access(p, os.W_OK | os.X_OK):
+                raise InputError(f"--out {out}: {p} is not writable")
+            return
 
 
 @dataclass
@@ -136,24 +171,27 @@ class RunResult:
 def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = None, *, fmu_dir=None,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
-                 overrides: Overrides = ()) -> RunResult:
+                 overrides: Overrides = (), allow_large_output: bool = False) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
     computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError.
 
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
-    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``)."""
+    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
+    expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``."""
     from . import run_outputs
     from .engine import Execution
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
+    check_out_dir(out)
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn,
                           needed_columns=run_outputs.needed_columns(sc))
+    raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
     run_outputs.prepare(out, sc)
     try:
         res = execution.run()

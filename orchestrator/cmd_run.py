@@ -13,6 +13,7 @@ from . import api
 from .cmd_build import cli_builder
 from .errors import RunError
 from .model import COUPLINGS
+from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
 
@@ -30,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary (errors still go to stderr)")
     p.add_argument("--profile", action="store_true", help="measure time inside FMI calls vs the master's own overhead")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--allow-large-output", action="store_true",
+                   help="run even if results.csv is expected beyond the limit (1 GB)")
 
 
 def _fmt(v) -> str:
@@ -87,10 +90,18 @@ def run(args) -> int:
     quiet = args.quiet
     prog = Progress(label=Path(args.scenario).stem, enabled=not quiet)
     warn = None if quiet else (lambda msg: print(f"uavcosim run: warning: {msg}", file=sys.stderr))
-    sc = api.load_scenario(args.scenario, overrides=args.set, step=args.step, stop_time=args.stop_time, coupling=args.coupling)
+    # what validate would say, its warnings too (the plan's come from the run itself)
+    v = api.check_scenario(args.scenario, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
+                           coupling=args.coupling, builder=cli_builder, allow_large_output=args.allow_large_output)
+    raise_if_errors(v.problems, f"{args.scenario}: invalid scenario")
+    sc = v.scenario
+    if not quiet:
+        for p in v.problems:
+            print(f"uavcosim run: {p}", file=sys.stderr)
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
-                               plots=not args.no_plots, warn=warn, builder=cli_builder)
+                               plots=not args.no_plots, warn=warn, builder=cli_builder,
+                               allow_large_output=args.allow_large_output)
     finally:
         prog.close()
     if not quiet:

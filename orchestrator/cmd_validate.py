@@ -21,6 +21,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stop-time", type=float, metavar="T", help="check with this stop time")
     p.add_argument("--coupling", choices=COUPLINGS, help="check with this coupling")
     p.add_argument("--no-build", action="store_true", help="do not build missing components of ours")
+    p.add_argument("--allow-large-output", action="store_true", help="a results.csv beyond the limit (1 GB) is no error")
 
 
 def run(args) -> int:
@@ -39,7 +40,8 @@ def run(args) -> int:
 
 def _validate_one(args, path) -> int:
     v = api.check_scenario(path, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
-                           coupling=args.coupling, builder=None if args.no_build else cli_builder)
+                           coupling=args.coupling, builder=None if args.no_build else cli_builder,
+                           allow_large_output=args.allow_large_output)
     for p in v.problems:
         print(str(p))
     if v.plan is not None:

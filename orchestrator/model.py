@@ -17,6 +17,9 @@ from .problems import file_of, key_text
 DEFAULT_STEP = 0.005
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 DEFAULT_DIVERGENCE_BOUND = 1e9
+MAX_STEPS = 10**9  # macro steps of one run: at tens of microseconds per step, beyond a day of wall time
+LARGE_OUTPUT_BYTES = 100e6  # results.csv larger than this: validate and run say how large it will be
+OUTPUT_LIMIT_BYTES = 1e9  # larger than this: refused unless asked (--allow-large-output)
 COUPLINGS = ("gauss-seidel", "jacobi")
 
 # fault type -> {parameter: default}; the one home of fault parameters and their defaults

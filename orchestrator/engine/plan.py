@@ -264,3 +264,27 @@ def record_list(system: System, plan: Plan) -> list[str]:
             names += [system.column(x) for x in panel]
         names += [system.column(x) for x in p.true_values]
     return list(dict.fromkeys(names))  # first occurrence of each, in order
+
+
+BYTES_PER_VALUE = 19  # a shortest round-trip double and its comma, as measured on the paper's runs
+
+
+@dataclass
+class OutputEstimate:
+    rows: int
+    columns: int
+
+    @property
+    def bytes(self) -> int:
+        return self.rows * self.columns * BYTES_PER_VALUE
+
+    def __str__(self) -> str:
+        return f"results.csv will be about {self.bytes / 1e6:,.0f} MB ({self.rows:,} rows x {self.columns} columns)"
+
+
+def expected_output(system: System, plan: Plan) -> OutputEstimate:
+    """The size of a complete run's results.csv, from the scenario and the layout alone."""
+    sc = system.scenario
+    every = 1 if sc.record.interval is None else int(round(sc.record.interval / sc.step))
+    rows = (sc.n_steps - 1) // every + 2  # the recorded macro steps and the final row
+    return OutputEstimate(rows, len(make_layout(system, plan).columns))

@@ -18,6 +18,7 @@ from ..model import (
     DEFAULT_STEP,
     FAULT_COMMON_KEYS,
     FAULT_TYPES,
+    MAX_STEPS,
     ComponentSpec,
     Connection,
     FaultEventSpec,
@@ -184,6 +185,9 @@ def _simulation(ctx: Reader, doc: dict) -> dict[str, Any]:
     if tf is not None and t0 is not None and h is not None:
         if tf <= t0:
             ctx.error(k + ("stop_time",), f"expected stop_time > start_time ({t0}), got {tf}")
+        elif (tf - t0) / h > MAX_STEPS:
+            ctx.error(k + ("stop_time",), f"stop_time = {tf:g} s is {(tf - t0) / h:.3g} macro steps of {h:g} s; "
+                                          f"at most {MAX_STEPS:.0e} are allowed in one run")
         elif not is_multiple(tf - t0, h):
             ctx.error(k + ("stop_time",), f"stop_time - start_time = {tf - t0:g} s is not an integer multiple of the macro step {h:g} s")
     ctx.step = h
@@ -415,7 +419,9 @@ def _fault_type_rules(ctx: Reader, f: dict, ftype: str | None, fk: tuple, params
                 ctx.error(fk + ("steps",), f"expected a whole number of steps >= 0, got {v!r}")
         h = ctx.step
         for v in values("delay"):
-            if v is not None and h is not None and v > 0 and not is_multiple(v, h):
+            if v is not None and v < 0:
+                ctx.error(fk + ("delay",), f"expected a delay >= 0 s, got {v!r}")
+            elif v is not None and h is not None and v > 0 and not is_multiple(v, h):
                 ctx.error(fk + ("delay",), f"delay {v:g} s is not an integer multiple of the macro step {h:g} s")
     if ftype == "noise" and params.get("sigma", 0) < 0:
         ctx.error(fk + ("sigma",), "expected sigma >= 0")

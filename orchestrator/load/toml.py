@@ -7,6 +7,7 @@ are resolved against the file that wrote them, before merging.
 from __future__ import annotations
 
 import copy
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -44,6 +45,17 @@ def _deep_merge(base: dict, over: dict, prov: dict, src: Path, srcprov: dict | N
     return out
 
 
+def _offending_line(path: Path, message: str) -> str:
+    """The line tomllib's message points at, quoted: its messages (e.g. a key given twice,
+    "Cannot overwrite a value") do not name the key."""
+    m = re.search(r"at line (\d+)", message)
+    if not m:
+        return ""
+    lines = path.read_bytes().decode("utf-8", "replace").splitlines()
+    n = int(m.group(1))
+    return f": line {n} is {lines[n - 1].strip()!r}" if 0 < n <= len(lines) else ""
+
+
 def _absolutize_paths(doc: dict, src: Path) -> None:
     """Resolve relative ``fmu`` paths against the file that wrote them (before merging)."""
     comps = doc.get("components")
@@ -70,7 +82,10 @@ def read_toml(path: Path, _chain: tuple = ()) -> tuple[dict, dict, list[Path]]:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
+        raise InputError(f"{path}: not valid TOML: {exc}{_offending_line(path, str(exc))}") from None
+    except UnicodeDecodeError as exc:  # TOML is UTF-8 by definition
+        raise InputError(f"{path}: not a UTF-8 text file (byte {exc.object[exc.start:exc.start + 1]!r} at offset {exc.start}); "
+                         "TOML files must be UTF-8") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot read scenario: {exc}") from None
     _absolutize_paths(doc, path)

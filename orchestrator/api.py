@@ -156,7 +156,7 @@ class RunResult:
     """The outcome of :func:`run_scenario`. ``metrics`` is the metrics.json document exactly as
     written; ``execution`` the engine's result (columns, data, fault events, profile)."""
 
-    status: Literal["complete", "failed", "diverged"]
+    status: Literal["complete", "terminated", "failed", "diverged"]
     message: str
     metrics: dict[str, Any]
     wall_time: float

@@ -1,7 +1,8 @@
 """``uavcosim run SCENARIO``: run a scenario and write results.csv, metrics.json, fault events and plots.
 
 Parses the arguments, calls :func:`uavcosim.api.run_scenario`, prints the summary. Exit codes:
-0 complete, 1 failed (an FMU error, results not written), 3 diverged, 2 bad input.
+0 complete or terminated (a component ended the simulation), 1 failed (an FMU error, results not
+written), 3 diverged (a value beyond the bound, or a component reporting its divergence), 2 bad input.
 """
 from __future__ import annotations
 
@@ -108,6 +109,8 @@ def run(args) -> int:
         print(summary(res.metrics, out))
     if res.status == "failed":
         raise RunError(f"{res.message}\n(results up to t = {res.t_end:g} s are in {out}; metrics.json says status 'failed')")
+    if res.status == "terminated":
+        print(f"uavcosim run: {res.message}; results up to t = {res.t_end:g} s are in {out}", file=sys.stderr)
     if res.status == "diverged":
         print(f"uavcosim run: {res.message}; results up to the divergence are in {out}", file=sys.stderr)
         return EXIT_DIVERGED

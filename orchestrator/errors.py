@@ -24,3 +24,26 @@ class RunError(UavcosimError):
     be written). Whatever was computed up to the failure is kept and marked incomplete."""
 
     exit_code = 1
+
+
+class ComponentDiverged(RunError):
+    """A component detected a divergence itself: a failed FMI call whose logged message says so
+    (the convention: the word "diverged" or "divergence" in a DISCARD/ERROR/FATAL message of
+    that call, as our plant's and controllers' guards log). The run ends ``diverged``."""
+
+    exit_code = 3
+
+    def __init__(self, message: str, component: str, t: float):
+        super().__init__(message)
+        self.component, self.t = component, t
+
+
+class SimulationTerminated(RunError):
+    """A component ended the simulation: fmi2DoStep returned fmi2Discard and
+    fmi2GetBooleanStatus(fmi2Terminated) is true. The run ends ``terminated`` at ``t``, exit 0."""
+
+    exit_code = 0
+
+    def __init__(self, message: str, component: str, t: float):
+        super().__init__(message)
+        self.component, self.t = component, t

@@ -51,7 +51,7 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
     if res.profile:
         data["profile"] = res.profile
     write_metrics(out_dir / METRICS_JSON, data)
-    if res.status == "complete":
+    if res.status in ("complete", "terminated"):  # terminated: a component ended the run, a normal end
         clear_incomplete(out_dir)
     else:
         mark_incomplete(out_dir, f"{res.status}: {res.message}")

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import RunError
+from ..errors import ComponentDiverged, RunError, SimulationTerminated
 from ..fmi.instance import Instance
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
 from ..system import System
@@ -33,7 +33,7 @@ class ExecutionResult:
     back from results.csv on first use otherwise); ``column(name)`` of a column the metrics or
     plots need reads only that column (:class:`~uavcosim.engine.observers.ColumnStore`)."""
 
-    status: str  # complete | failed | diverged
+    status: str  # complete | terminated (a component ended it) | failed | diverged
     message: str
     columns: list[str]
     rows_in_memory: np.ndarray | None  # None: the rows are in results_csv only
@@ -190,25 +190,29 @@ class Execution:
             store = ColumnStore(self.out_dir, layout.columns, [self.system.column(n) for n in self.needed_columns])
         recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer, keep=self.keep_rows, store=store)
         rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
-        bad = None
+        bad = ended = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state)
+        except SimulationTerminated as exc:  # a component ended the run: t_k is its stop time
+            ended = exc
         finally:
             out.k_done = state.k_done
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
-        if bad is None:
-            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf)  # the final row, at t_stop
+        if bad is None:  # the final row, at t_stop (or when a component ended the run)
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else time_at(t0, h, state.k_done))
             bad = recorder.check_and_flush()
-            if self.progress is not None:
+            if self.progress is not None and ended is None:
                 self.progress(N, N)
         else:
             recorder.flush()
         if bad:
             out.status, out.message = "diverged", f"diverged: {bad}"
             out.k_done = int(round((recorder.bad_t - t0) / h))
+        elif ended is not None:
+            out.status, out.message = "terminated", str(ended)
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
 
@@ -216,7 +220,9 @@ class Execution:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
         recorder = self._recorder
         reraise = None
-        if isinstance(exc, RunError):
+        if isinstance(exc, ComponentDiverged):
+            out.status, out.message = "diverged", f"diverged: {exc}"
+        elif isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)
         else:
             out.status, out.message = "failed", f"interrupted: {type(exc).__name__}: {exc}"

@@ -14,7 +14,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from ..errors import RunError
+from ..errors import ComponentDiverged, RunError, SimulationTerminated
 
 # --------------------------------------------------------------------------------------------
 # instances
@@ -59,6 +59,15 @@ def _bare(fn):
     return f
 
 
+FMI2_LAST_SUCCESSFUL_TIME, FMI2_TERMINATED = 2, 3  # fmi2StatusKind
+DIVERGED_WORDS = ("diverged", "divergence")  # in a failing call's message: the component detected a divergence
+
+
+def _says_diverged(log_line: str) -> bool:
+    low = log_line.lower()
+    return low.startswith(("[discard]", "[error]", "[fatal]")) and any(w in low for w in DIVERGED_WORDS)
+
+
 class Instance:
     """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
 
@@ -83,6 +92,7 @@ class Instance:
         self.log: collections.deque = collections.deque(maxlen=self.LOG_KEEP)
         self.warnings = 0  # warning messages logged
         self.warn_calls = 0  # FMI calls that returned fmi2Warning (counted by the master's loop)
+        self.failure_logged = False  # an ERROR/FATAL message was logged
         self.unzip_dir = None
         self.fmu = None
         try:
@@ -103,6 +113,8 @@ class Instance:
             self.log.append(f"[{label}] {text}")
             if status == 1:
                 self.warnings += 1
+            elif status >= 3:
+                self.failure_logged = True
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -146,11 +158,36 @@ class Instance:
         return "FMU log (last messages):\n    " + "\n    ".join(self.log)
 
     def fail(self, what: str, status: int | None = None, t: float | None = None) -> RunError:
+        """The error of a failed call: SimulationTerminated when a discarded fmi2DoStep says the
+        FMU has terminated, ComponentDiverged when the FMU's message says it diverged, else a
+        RunError (a discarded step names fmi2LastSuccessfulTime).
+
+        A discard counts as the FMU's wish to end only if it logged no ERROR/FATAL message:
+        pythonfmu-based FMUs answer fmi2Terminated = true after every discarded step, so the
+        error they log (our components' guards) makes it a failure or a divergence."""
         t = self.t if t is None else t
         label = {2: "discard", 3: "error", 4: "fatal"}.get(status, str(status)) if status is not None else ""
         when = f"at t = {t:.9g} s" if not math.isnan(t) else f"during {self.phase}"
         st = f" with status {status} ({label})" if status is not None else ""
-        return RunError(f"component '{self.name}' ({self.cm.path.name}): {what} failed{st} {when}; {self.log_text()}")
+        head = f"component '{self.name}' ({self.cm.path.name})"
+        if status == 2 and what.startswith("fmi2DoStep"):
+            if not self.failure_logged and self._status_query("getBooleanStatus", FMI2_TERMINATED):
+                return SimulationTerminated(f"{head} ended the simulation at t = {t:.9g} s "
+                                            "(fmi2DoStep: fmi2Discard, fmi2Terminated = true)", self.name, t)
+            last = self._status_query("getRealStatus", FMI2_LAST_SUCCESSFUL_TIME)
+            if last is not None:
+                st += f", fmi2LastSuccessfulTime = {last:.9g} s"
+        text = f"{head}: {what} failed{st} {when}; {self.log_text()}"
+        if status is not None and status > 1 and any(_says_diverged(m) for m in self.log):
+            return ComponentDiverged(f"{head} detected a divergence: {text}", self.name, t)
+        return RunError(text)
+
+    def _status_query(self, method: str, kind: int):
+        """fmi2GetBooleanStatus/fmi2GetRealStatus of ``kind``; None if the FMU does not answer."""
+        try:
+            return getattr(self.fmu, method)(kind)
+        except Exception:  # optional in FMI 2.0: an FMU may refuse (fmi2Discard/Error) or lack it
+            return None
 
     def call(self, what: str, fn):
         from fmpy.fmi1 import FMICallException

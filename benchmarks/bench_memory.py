@@ -67,6 +67,7 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd)
         peak_rss = peak_pss = 0
+        samples: list[tuple[float, int]] = []  # (seconds since start, PSS kB of the tree)
         while proc.poll() is None:
             tree = [proc.pid] + children_of(proc.pid)
             rss = pss = 0
@@ -74,6 +75,7 @@ def main(argv=None) -> int:
                 r, s = memory_kb(p)
                 rss, pss = rss + r, pss + s
             peak_rss, peak_pss = max(peak_rss, rss), max(peak_pss, pss)
+            samples.append((time.perf_counter() - t0, pss))
             time.sleep(args.interval)
         wall = time.perf_counter() - t0
         csv = out / "results.csv"
@@ -84,6 +86,13 @@ def main(argv=None) -> int:
           f"wall {wall:.1f} s")
     print(f"results.csv {size / 1e6:.1f} MB, {rows} rows")
     print(f"peak memory of the process tree: RSS {peak_rss / 1024:.1f} MB, PSS {peak_pss / 1024:.1f} MB")
+    # flat or growing? the PSS of the tree at tenths of the wall time (the end: metrics, plots)
+    marks = []
+    for tenth in range(1, 10):
+        kb = [p for s_, p in samples if s_ <= wall * tenth / 10]
+        marks.append(f"{kb[-1] / 1024:.0f}" if kb else "-")
+    peak_at = max(samples, key=lambda x: x[1])[0] if samples else 0.0
+    print(f"PSS at 10%..90% of the wall time [MB]: {' '.join(marks)}; the peak at {peak_at:.0f} s of {wall:.0f} s")
     return proc.returncode
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .fmi.binary import binary_problem
 from .fmi.model_description import output_feedthrough, read_model_description, unit_of
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
@@ -39,6 +40,8 @@ class Var:
     unit: str | None  # declared by the FMU or by the scenario's `units`
     start: str | None
     description: str | None = None
+    min: float | None = None  # bounds the FMU declares (Real, Integer, Enumeration)
+    max: float | None = None
 
 
 @dataclass
@@ -100,6 +103,7 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
         vars_[v.name] = Var(
             name=v.name, role=rev.get(v.name, v.name), vr=v.valueReference, type=v.type, causality=v.causality,
             variability=v.variability, initial=v.initial, unit=unit_of(v), start=v.start, description=v.description,
+            min=_bound(getattr(v, "min", None)), max=_bound(getattr(v, "max", None)),
         )
     roles = dict(spec.variables)
     for role, fmu_name in spec.variables.items():
@@ -154,6 +158,24 @@ def component_model(spec: ComponentSpec, path: Path, md, macro_step: float, wher
     return cm
 
 
+def _bound(text) -> float | None:
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):  # not a number: nothing we can check against
+        return None
+
+
+def _outside_bounds(v: Var, value: Any) -> str | None:
+    """Why a numeric value is outside the FMU's declared [min, max], or None."""
+    if v.type not in ("Real", "Integer", "Enumeration") or isinstance(value, bool):
+        return None
+    if v.min is not None and value < v.min:
+        return f"below the minimum {v.min!r} the FMU declares"
+    if v.max is not None and value > v.max:
+        return f"above the maximum {v.max!r} the FMU declares"
+    return None
+
+
 def _value_ok(v: Var, value: Any) -> bool:
     if v.type == "Real":
         return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -196,6 +218,10 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
             else:
                 msg = f"{where('fmu')}: {msg}"
             problems.append(Problem("error", msg))
+            continue
+        why = binary_problem(path, md.coSimulation.modelIdentifier)
+        if why is not None:
+            problems.append(Problem("error", f"{where('fmu')}: {path}: {why}"))
             continue
         cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
         if cm.ratio > 1 and sc.n_steps % cm.ratio:
@@ -250,6 +276,8 @@ class _Checker:
                         problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is a constant; it cannot be set"))
                     elif not _value_ok(v, value):
                         problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is of type {v.type}, got {value!r}"))
+                    elif (why := _outside_bounds(v, value)) is not None:
+                        problems.append(Problem("error", f"{sc.where(*key)}: '{var}' = {value!r} is {why} ({cm.path.name})"))
 
     def connections(self) -> None:
         """Output to input, same type, compatible units, one source per input."""

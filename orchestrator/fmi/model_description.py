@@ -35,6 +35,9 @@ def read_model_description(path: Path | str):
         with zipfile.ZipFile(path) as z:
             if "modelDescription.xml" not in z.namelist():
                 raise InputError(f"{path}: not an FMU: the archive has no modelDescription.xml")
+    declared = _declared_fmi_version(path)
+    if declared is not None and not declared.startswith("2."):  # fmpy would read it as that version and fail unclearly
+        raise InputError(f"{path}: modelDescription.xml declares fmiVersion=\"{declared}\"; only FMI 2.0 Co-Simulation FMUs are supported")
     try:
         md = fmpy_read(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
@@ -43,7 +46,33 @@ def read_model_description(path: Path | str):
         raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 Co-Simulation FMUs are supported")
     if md.coSimulation is None:
         raise InputError(f"{path}: the FMU does not support Co-Simulation (only Model Exchange); a Co-Simulation FMU is needed")
+    for v in md.modelVariables:  # fmpy keeps any text; later messages would blame the scenario
+        for attr, allowed in (("causality", CAUSALITIES), ("variability", VARIABILITIES)):
+            if getattr(v, attr) not in allowed:
+                raise InputError(f"{path}: modelDescription.xml: variable '{v.name}' has {attr} '{getattr(v, attr)}', "
+                                 f"not one of FMI 2.0's {', '.join(allowed)}")
     return md
+
+
+CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local", "independent")
+VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
+
+
+def _declared_fmi_version(path: Path) -> str | None:
+    """The fmiVersion attribute of the root element (None if it cannot be read: fmpy reports that)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        if path.is_dir():
+            source = open(path / "modelDescription.xml", "rb")
+        else:
+            source = zipfile.ZipFile(path).open("modelDescription.xml")
+        with source:
+            for _event, elem in ET.iterparse(source, events=("start",)):
+                return elem.get("fmiVersion")
+    except (OSError, ET.ParseError, zipfile.BadZipFile, KeyError):
+        return None
+    return None
 
 
 def unit_of(v) -> str | None:

@@ -317,7 +317,12 @@ def _faults(ctx: Reader, doc: dict) -> list[FaultSpec]:
     names = [f.name for f in faults]
     for f in faults:
         if names.count(f.name) > 1:
-            ctx.error(("faults", f.index, "name"), f"fault name '{f.name}' is used more than once; give each fault a distinct 'name'")
+            given = isinstance(faults_raw[f.index], dict) and "name" in faults_raw[f.index]
+            if given:
+                ctx.error(("faults", f.index, "name"), f"fault name '{f.name}' is used more than once; give each fault a distinct 'name'")
+            else:  # the default name: nobody wrote it, so say where it comes from
+                ctx.error(("faults", f.index), f"another '{f.type}' fault acts on '{f.target}' too; both get the default name "
+                                               f"'{f.name}' (type@target), which overrides address faults by: give each a distinct 'name'")
     return faults
 
 

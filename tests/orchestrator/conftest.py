@@ -45,3 +45,14 @@ def c_fmu(tmp_path_factory) -> Path:
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.build_c_fmu(tmp_path_factory.mktemp("cfmu"))
+
+
+@pytest.fixture(scope="session")
+def misbehaver(tmp_path_factory) -> Path:
+    """The zoo's FMI 2.0 Misbehaver (thirdparty/testfmus: segfaults, hangs, discards, terminates or
+    errs on demand), built once per session; a missing C compiler fails, never skips."""
+    repo = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("orchestrator_testfmus_build", repo / "thirdparty/testfmus/build.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.build_misbehaver(tmp_path_factory.mktemp("misbehaver"))

@@ -9,7 +9,6 @@ file), ``{FMUS}`` (our built FMUs), ``{<name>}`` (a test FMU or a broken Misbeha
 """
 from __future__ import annotations
 
-import importlib.util
 import textwrap
 import traceback
 import zipfile
@@ -259,13 +258,6 @@ def _misbehaver_variants(base: Path, dest: Path) -> dict[str, Path]:
     return out
 
 
-@pytest.fixture(scope="module")
-def misbehaver(tmp_path_factory) -> Path:
-    """The zoo's Misbehaver (thirdparty/testfmus), built here (a missing C compiler fails, never skips)."""
-    spec = importlib.util.spec_from_file_location("corpus_testfmus_build", REPO / "thirdparty/testfmus/build.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.build_misbehaver(tmp_path_factory.mktemp("misbehaver"))
 
 
 @pytest.fixture(scope="module")

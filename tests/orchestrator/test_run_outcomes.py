@@ -4,11 +4,8 @@ before it starts (validate's warnings, the expected size of results.csv)."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 import json
 from pathlib import Path
-
-import pytest
 
 from uavcosim.api import load_scenario, run_scenario
 from uavcosim.cli import main
@@ -19,12 +16,6 @@ from uavcosim.system import load_system
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def misbehaver(tmp_path_factory) -> Path:
-    spec = importlib.util.spec_from_file_location("outcomes_testfmus_build", REPO / "thirdparty/testfmus/build.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod.build_misbehaver(tmp_path_factory.mktemp("misbehaver"))
 
 
 def _misbehaver_scenario(tmp_path, fmu, mode: int) -> Path:

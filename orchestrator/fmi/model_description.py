@@ -41,7 +41,8 @@ def read_model_description(path: Path | str):
     try:
         md = fmpy_read(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
-        raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from None
+        why = (_bad_structure_index(path) if isinstance(exc, IndexError) else None) or str(exc)
+        raise InputError(f"{path}: cannot read modelDescription.xml: {why}") from None
     if not str(md.fmiVersion).startswith("2."):
         raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 Co-Simulation FMUs are supported")
     if md.coSimulation is None:
@@ -56,6 +57,32 @@ def read_model_description(path: Path | str):
 
 CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local", "independent")
 VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
+
+
+def _xml_root(path: Path):
+    import xml.etree.ElementTree as ET
+
+    if path.is_dir():
+        return ET.parse(path / "modelDescription.xml").getroot()
+    with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+        return ET.parse(f).getroot()
+
+
+def _bad_structure_index(path: Path) -> str | None:
+    """A ModelStructure index or dependency that names no variable (fmpy says "list index out of range")."""
+    try:
+        root = _xml_root(path)
+    except Exception:  # noqa: BLE001 - unreadable: fmpy's own message stays
+        return None
+    n = len(root.findall("./ModelVariables/ScalarVariable"))
+    for section in root.findall("./ModelStructure/*"):
+        for u in section.findall("Unknown"):
+            refs = [u.get("index", "")] + (u.get("dependencies") or "").split()
+            bad = next((r for r in refs if not r.isdigit() or not 1 <= int(r) <= n), None)
+            if bad is not None:
+                return (f"ModelStructure/{section.tag}: <Unknown index=\"{u.get('index')}\"> refers to variable {bad}, "
+                        f"but there are {n} ScalarVariables (indices are 1-based)")
+    return None
 
 
 def _declared_fmi_version(path: Path) -> str | None:

@@ -103,7 +103,7 @@ SCENARIOS: dict[str, str | bytes] = {
     "cli": small(),
     "ours": OURS,
     # --- FMU files (the Misbehaver and broken copies of it)
-    **{f"fmu-{v}": MISB % (v, 0) for v in ("v1", "v3", "mid", "nobin", "garbage", "caus", "notzip", "nomd")},
+    **{f"fmu-{v}": MISB % (v, 0) for v in ("v1", "v3", "mid", "nobin", "garbage", "caus", "notzip", "nomd", "idx")},
     "fmu-missing-var": 'connections = ["m.tau_x -> m.tau_p_in"]\n' + MISB % ("Misbehaver", 0),
     "fmu-above-max": MISB % ("Misbehaver", 9),
     "fmu-mode-float": (MISB % ("Misbehaver", 0)).replace("mode = 0", "mode = 1.5"),
@@ -199,6 +199,7 @@ CASES = [
     ("fmu-caus", RUN, 2, "causality 'outptu'"),
     ("fmu-notzip", RUN, 2, "not an FMU"),
     ("fmu-nomd", RUN, 2, "no modelDescription.xml"),
+    ("fmu-idx", RUN, 2, "refers to variable 99"),
     ("fmu-missing-var", RUN, 2, "tau_x"),
     ("fmu-above-max", RUN, 2, "maximum 7"),
     ("fmu-mode-float", RUN, 2, "Integer"),
@@ -252,6 +253,7 @@ def _misbehaver_variants(base: Path, dest: Path) -> dict[str, Path]:
         "garbage": variant("garbage", garbage=True),
         "caus": variant("caus", ('causality="output"', 'causality="outptu"')),
         "nomd": variant("nomd", drop_md=True),
+        "idx": variant("idx", ('<Unknown index="4"', '<Unknown index="99"')),
     }
     (dest / "notzip.fmu").write_text("this is not a zip archive\n")
     out["notzip"] = dest / "notzip.fmu"

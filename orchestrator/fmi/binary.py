@@ -67,12 +67,13 @@ def _load_problem(fmu: Path, member: str) -> str | None:
     with tempfile.TemporaryDirectory(prefix="uavcosim-bin-") as tmp:
         if fmu.is_dir():
             lib = fmu / member
-        else:  # the whole archive: the library may need its neighbours (resources, other libraries)
+        else:  # the platform folder: the library may need the other libraries beside it
+            folder = member.rsplit("/", 1)[0] + "/"
             with zipfile.ZipFile(fmu) as z:
-                z.extractall(tmp)
+                z.extractall(tmp, [n for n in z.namelist() if n.startswith(folder)])
             lib = Path(tmp) / member
-        try:
-            r = subprocess.run([sys.executable, "-c", _LOAD_SNIPPET, str(lib)], capture_output=True, text=True,
+        try:  # -I -S: no site packages, no environment; only ctypes is needed, and startup is faster
+            r = subprocess.run([sys.executable, "-I", "-S", "-c", _LOAD_SNIPPET, str(lib)], capture_output=True, text=True,
                                timeout=LOAD_TIMEOUT_S)
         except subprocess.TimeoutExpired:
             return f"{member}: loading it did not finish within {LOAD_TIMEOUT_S:g} s"

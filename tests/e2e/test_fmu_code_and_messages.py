@@ -36,17 +36,18 @@ def test_run_executes_the_code_inside_the_fmu(modified_pd, tmp_path):
     assert "at t = 2 s" in proc.stderr
 
 
-@pytest.mark.parametrize("setting, text", [
-    ("position.m=0", "PositionPD instance 'position' at initialisation: parameter m must be a finite number > 0, got 0.0"),
-    ("attitude.Ix=0", "AttitudeNAS instance 'attitude' at initialisation: parameter Ix must be a finite number > 0, got 0.0"),
-    ("plant.m=0", "QuadrotorPlant instance 'plant' at initialisation: parameter m must be a finite number > 0, got 0.0"),
-    ("trajectory.z_move_duration=-1", "ReferenceTrajectory instance 'trajectory' at initialisation: "
-                                      "parameter z_move_duration must be a finite number >= 0, got -1.0"),
+@pytest.mark.parametrize("setting, text", [  # the bounds each FMU declares (min/max): refused before instantiating
+    ("position.m=0", "components.position.parameters.m: 'm' = 0 is below the minimum 5e-324 the FMU declares (PositionPD.fmu)"),
+    ("attitude.Ix=0", "components.attitude.parameters.Ix: 'Ix' = 0 is below the minimum 5e-324 the FMU declares (AttitudeNAS.fmu)"),
+    ("plant.m=0", "components.plant.parameters.m: 'm' = 0 is below the minimum 5e-324 the FMU declares (QuadrotorPlant.fmu)"),
+    ("trajectory.z_move_duration=-1", "components.trajectory.parameters.z_move_duration: 'z_move_duration' = -1 is below "
+                                      "the minimum 0.0 the FMU declares (ReferenceTrajectory.fmu)"),
 ])
-def test_a_bad_parameter_of_any_component_reports_that_fmus_text(setting, text, tmp_path):
+def test_a_bad_parameter_of_any_component_is_refused_with_the_bound_its_fmu_declares(setting, text, tmp_path):
+    """(The FMUs' own texts for the same values, at initialisation: tests/fmus/test_bad_input.py.)"""
     proc = uavcosim("run", ROOT / "scenarios" / "paper" / "nas_nominal.toml", "--set", setting,
                     "--stop-time", "0.1", "--out", tmp_path)
-    assert proc.returncode != 0
+    assert proc.returncode == 2
     assert text in proc.stderr, proc.stderr[-2000:]
 
 

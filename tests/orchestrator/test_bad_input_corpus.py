@@ -102,6 +102,8 @@ SCENARIOS: dict[str, str | bytes] = {
     # --- the command line
     "cli": small(),
     "ours": OURS,
+    "ours-plant-diverges": OURS + ('[[faults]]\ntarget = "attitude.tau_p -> plant.tau_p"\ntype = "stuck"\n'
+                                   "value = 1e200\nstart = 0.02\n"),
     # --- FMU files (the Misbehaver and broken copies of it)
     **{f"fmu-{v}": MISB % (v, 0) for v in ("v1", "v3", "mid", "nobin", "garbage", "caus", "notzip", "nomd", "idx")},
     "fmu-missing-var": 'connections = ["m.tau_x -> m.tau_p_in"]\n' + MISB % ("Misbehaver", 0),
@@ -221,6 +223,9 @@ CASES = [
     ("fault-bias-nan", RUN, 2, "got nan"),
     ("ours", ["run", "{S}", "--set", "attitude.alpha=1e6", "--set", "simulation.divergence_bound=1e300",
               "--fmu-dir", "{FMUS}", "--out", "{T}/o", "--quiet", "--no-plots"], 3, "detected a divergence"),
+    # the plant's guard sees the divergence first (1e200 N.m reaches it before the recorder's check)
+    ("ours-plant-diverges", ["run", "{S}", "--fmu-dir", "{FMUS}", "--out", "{T}/o", "--quiet", "--no-plots"], 3,
+     "component 'plant' (QuadrotorPlant.fmu) detected a divergence"),
 ]
 
 

@@ -1,8 +1,10 @@
 """``uavcosim run SCENARIO``: run a scenario and write results.csv, metrics.json, fault events and plots.
 
 Parses the arguments, calls :func:`uavcosim.api.run_scenario`, prints the summary. Exit codes:
-0 complete or terminated, 1 failed (an FMU error, results not written), 3 diverged, 2 bad input (or the output
-folder in use by another run), 128 + N interrupted by signal N (130 SIGINT, 143 SIGTERM, 129 SIGHUP).
+0 complete or terminated (a component ended the simulation), 1 failed (an FMU error, results not
+written), 3 diverged (a value beyond the bound, or a component reporting its divergence), 2 bad input
+(or the output folder in use by another run), 128 + N interrupted by signal N (130 SIGINT, 143
+SIGTERM, 129 SIGHUP).
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from .cmd_build import cli_builder
 from .errors import RunError
 from .interrupts import STOP, Interrupted
 from .model import COUPLINGS, ISOLATIONS
+from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
 
@@ -32,6 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary (errors still go to stderr)")
     p.add_argument("--profile", action="store_true", help="measure time inside FMI calls vs the master's own overhead")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--allow-large-output", action="store_true",
+                   help="run even if results.csv is expected beyond the limit (1 GB)")
     p.add_argument("--isolation", choices=ISOLATIONS,
                    help="run every component's FMU in this process (none) or each in a worker process of its own "
                         "(process), whatever the scenario says")
@@ -115,19 +120,28 @@ def run(args) -> int:
         faulthandler.enable()  # an FMU that crashes this process: at least the Python stack on stderr
     except (AttributeError, ValueError, OSError):  # stderr without a file descriptor (captured)
         pass
-    sc = api.load_scenario(args.scenario, overrides=args.set, step=args.step, stop_time=args.stop_time, coupling=args.coupling)
-    if args.isolation:
-        sc.force_isolation(args.isolation)
+    # what validate would say, its warnings too (the plan's come from the run itself)
+    v = api.check_scenario(args.scenario, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
+                           coupling=args.coupling, builder=cli_builder, allow_large_output=args.allow_large_output,
+                           isolation=args.isolation)
+    raise_if_errors(v.problems, f"{args.scenario}: invalid scenario")
+    sc = v.scenario
+    if not quiet:
+        for p in v.problems:
+            print(f"uavcosim run: {p}", file=sys.stderr)
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder,
-                               save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from)
+                               save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
+                               allow_large_output=args.allow_large_output)
     finally:
         prog.close()
     if not quiet:
         print(summary(res.metrics, out))
     if res.status == "failed":
         raise RunError(f"{res.message}\n(results up to t = {res.t_end:g} s are in {out}; metrics.json says status 'failed')")
+    if res.status == "terminated":
+        print(f"uavcosim run: {res.message}; results up to t = {res.t_end:g} s are in {out}", file=sys.stderr)
     if res.status == "diverged":
         print(f"uavcosim run: {res.message}; results up to the divergence are in {out}", file=sys.stderr)
         return EXIT_DIVERGED

@@ -26,9 +26,26 @@ class RunError(UavcosimError):
     exit_code = 1
 
 
+class ComponentDiverged(RunError):
+    """A component detected a divergence itself: a failed FMI call whose logged message says so
+    (the convention: the word "diverged" or "divergence" in a DISCARD/ERROR/FATAL message of
+    that call, as our plant's and controllers' guards log). The run ends ``diverged``."""
+
+    exit_code = 3
+
+    def __init__(self, message: str, component: str, t: float):
+        super().__init__(message)
+        self.component, self.t = component, t
+
+
 class Terminated(RunError):
-    """A component asked to end the simulation (FMI 3.0: ``fmi3DoStep`` returned
-    ``terminateSimulation = true``): the run ends there with status ``terminated``, keeping every
-    row up to that time; not a failure (exit 0). The message names the component and the time."""
+    """A component ended the simulation: FMI 2.0 ``fmi2DoStep`` returned fmi2Discard and
+    ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, or FMI 3.0 ``fmi3DoStep`` returned
+    ``terminateSimulation = true``. The run ends ``terminated`` at ``t`` (the start of that macro
+    step), keeping every row up to it; not a failure (exit 0). The message names the component."""
 
     exit_code = 0
+
+    def __init__(self, message: str, component: str | None = None, t: float | None = None):
+        super().__init__(message)
+        self.component, self.t = component, t

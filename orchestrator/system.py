@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .fmi.binary import binary_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
 from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared_range
 from .fmi.types import kind as type_kind
@@ -41,7 +42,9 @@ class Var:
     unit: str | None  # declared by the FMU or by the scenario's `units`
     start: str | None
     description: str | None = None
-    min: str | None = None  # declared bounds (integer connections are range-checked against them)
+    # declared bounds, as written (exact for 64-bit integers): integer connections are range-checked
+    # against them, parameter and start values too (_outside_bounds)
+    min: str | None = None
     max: str | None = None
 
 
@@ -227,6 +230,25 @@ def array_problem(name: str, arrays: dict[str, str]) -> str | None:
             "of fixed size only, so neither it nor its elements can be used")
 
 
+def _bound(text) -> float | None:
+    try:
+        return None if text is None else float(text)
+    except (TypeError, ValueError):  # not a number: nothing we can check against
+        return None
+
+
+def _outside_bounds(v: Var, value: Any) -> str | None:
+    """Why a numeric value is outside the FMU's declared [min, max], or None."""
+    if (v.type != "Enumeration" and type_kind(v.type) not in ("float", "integer")) or isinstance(value, bool):
+        return None
+    lo, hi = _bound(v.min), _bound(v.max)
+    if lo is not None and value < lo:
+        return f"below the minimum {lo!r} the FMU declares"
+    if hi is not None and value > hi:
+        return f"above the maximum {hi!r} the FMU declares"
+    return None
+
+
 def _value_ok(v: Var, value: Any) -> bool:
     if v.type in FLOAT_TYPES:
         return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -277,6 +299,10 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
             else:
                 msg = f"{where('fmu')}: {msg}"
             problems.append(Problem("error", msg))
+            continue
+        why = binary_problem(path, md.coSimulation.modelIdentifier, is_fmi3(md))
+        if why is not None:
+            problems.append(Problem("error", f"{where('fmu')}: {path}: {why}"))
             continue
         cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
         if sc.isolation_of(name) == "process" and is_fmi3(md):  # the worker drives FMI 2.0 instances only
@@ -340,6 +366,8 @@ class _Checker:
                         hint = f" in [{INTEGER_RANGES[v.type][0]}, {INTEGER_RANGES[v.type][1]}]" if v.type in INTEGER_RANGES else (
                             " (hexadecimal text, e.g. \"0a0b\")" if v.type == "Binary" else "")
                         problems.append(Problem("error", f"{sc.where(*key)}: '{var}' is of type {v.type}{hint}, got {value!r}"))
+                    elif (why := _outside_bounds(v, value)) is not None:
+                        problems.append(Problem("error", f"{sc.where(*key)}: '{var}' = {value!r} is {why} ({cm.path.name})"))
 
     def connections(self) -> None:
         """Output to input, same type, compatible units, one source per input."""

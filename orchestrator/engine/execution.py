@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .. import interrupts
-from ..errors import RunError, Terminated
+from ..errors import ComponentDiverged, RunError, Terminated
 from ..fmi.instance import Instance
 from ..fmi.instance3 import Instance3
 from ..fmi.isolated import IsolatedInstance
@@ -28,16 +28,20 @@ from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_ev
 from ..system import System
 from . import algorithm
 from .manipulators import Manipulators
-from .observers import Profiler, Recorder
+from .observers import ColumnStore, Profiler, Recorder
 from .plan import make_layout, make_plan, time_at
 
 
 @dataclass
 class ExecutionResult:
-    status: str  # complete | failed | diverged | terminated | interrupted
+    """A run's outcome. The recorded rows are ``data`` (in memory for a run without files; read
+    back from results.csv on first use otherwise); ``column(name)`` of a column the metrics or
+    plots need reads only that column (:class:`~uavcosim.engine.observers.ColumnStore`)."""
+
+    status: str  # complete | terminated (a component ended it) | failed | diverged | interrupted
     message: str
     columns: list[str]
-    data: np.ndarray
+    rows_in_memory: np.ndarray | None  # None: the rows are in results_csv only
     wall_time: float
     steps_done: int
     n_steps: int
@@ -51,13 +55,31 @@ class ExecutionResult:
     loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
     checkpoints: list[str] = field(default_factory=list)  # checkpoint files written
     resumed_from: dict[str, Any] | None = None  # {"checkpoint": path, "time": t} of a resumed run
+    rows: int = 0  # rows recorded
+    results_csv: Path | None = None
+    store: ColumnStore | None = None
+
+    @property
+    def data(self) -> np.ndarray:
+        if self.rows_in_memory is None:
+            self.rows_in_memory = read_rows(self.results_csv, len(self.columns), self.rows)
+        return self.rows_in_memory
 
     @property
     def simulated_time(self) -> float:
-        return self.t_end - (self.data[0, 0] if len(self.data) else self.t_end)
+        return self.t_end - (self.column("time")[0] if self.rows else self.t_end)
 
     def column(self, name: str) -> np.ndarray:
+        if self.rows_in_memory is None and self.store is not None and name in self.store:
+            return self.store.column(name)
         return self.data[:, self.columns.index(name)]
+
+
+def read_rows(path: Path | None, n_columns: int, n_rows: int) -> np.ndarray:
+    """results.csv's rows (exact: written in shortest round-trip form)."""
+    if path is None or n_rows == 0:
+        return np.zeros((0, max(1, n_columns)))
+    return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, max_rows=n_rows)
 
 
 class _Outcome:
@@ -83,7 +105,8 @@ class Execution:
 
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
-                 logging_on: bool = True, background_writer: bool | None = None, checkpoints=None):
+                 logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
+                 needed_columns: list[str] | None = None, checkpoints=None):
         self.system = system
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
@@ -93,6 +116,12 @@ class Execution:
         self.logging_on = logging_on
         self.background_writer = background_writer  # None: a forked writer process where possible
         self.checkpoints = checkpoints  # engine.checkpoint.Checkpointing, or None
+        # rows in memory only without results.csv (unless asked): a long run must not grow in memory;
+        # a checkpoint holds every row so far, so a run with checkpoints keeps them
+        if keep_rows is None:
+            keep_rows = self.out_dir is None or checkpoints is not None
+        self.keep_rows = keep_rows
+        self.needed_columns = needed_columns or []  # kept in a ColumnStore when the rows are not
         self.plan = make_plan(system)
         self.layout = make_layout(system, self.plan)
         self.warnings: list[str] = []
@@ -139,13 +168,20 @@ class Execution:
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         if reraise is not None:
+            if self._recorder is not None and self._recorder.store is not None:
+                self._recorder.store.remove()
             raise reraise
         columns = self.layout.columns
         recorder = self._recorder
-        data = recorder.data() if recorder is not None else np.zeros((0, max(1, len(columns))))
+        data = recorder.data() if recorder is not None and recorder.keep else None
+        if data is None and self.out_dir is None:
+            data = np.zeros((0, max(1, len(columns))))
         checkpoints = self._checkpoint_info(out.k_done)
         return ExecutionResult(
-            status=out.status, message=out.message, columns=columns, data=data, wall_time=_time.perf_counter() - wall0,
+            status=out.status, message=out.message, columns=columns, rows_in_memory=data,
+            wall_time=_time.perf_counter() - wall0, rows=recorder.n_flushed if recorder is not None else 0,
+            results_csv=self.out_dir / RESULTS_CSV if self.out_dir is not None else None,
+            store=recorder.store if recorder is not None else None,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **checkpoints,
@@ -177,32 +213,39 @@ class Execution:
         rec_idx = np.array(layout.rec_idx, dtype=np.intp)
         n_fast = len(layout.rec_idx)
         slow_rec = [(1 + n_fast + j, (insts[comp], v)) for j, (_col, comp, v) in enumerate(layout.slow)]
-        recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer)
+        store = None
+        if not self.keep_rows and self.out_dir is not None:
+            store = ColumnStore(self.out_dir, layout.columns, [self.system.column(n) for n in self.needed_columns])
+        recorder = self._recorder = Recorder(layout.columns, n_fast, sc.divergence_bound, writer, keep=self.keep_rows, store=store)
         rec_every = 1 if sc.record.interval is None else int(round(sc.record.interval / h))
         k0, save_k, on_save = 0, -1, None
         if self.checkpoints is not None:  # a resumed run starts at the checkpoint's step, in its state
             k0, save_k, on_save = self.checkpoints.attach(layout, insts, sig, manipulators.faults, recorder)
             state.k_done = k0
-        bad = None
+        bad = ended = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state,
                                      k_start=k0, save_k=save_k, on_save=on_save)
+        except Terminated as exc:  # a component (FMI 2.0 or 3.0) ended the run: t_k is its stop time
+            ended = exc
         finally:
             out.k_done = state.k_done
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
-        if bad is None:
-            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf)  # the final row, at t_stop
+        if bad is None:  # the final row, at t_stop (or when a component ended the run)
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else time_at(t0, h, state.k_done))
             bad = recorder.check_and_flush()
-            if self.progress is not None:
+            if self.progress is not None and ended is None:
                 self.progress(N, N)
         else:
             recorder.flush()
         if bad:
             out.status, out.message = "diverged", f"diverged: {bad}"
             out.k_done = int(round((recorder.bad_t - t0) / h))
+        elif ended is not None:
+            out.status, out.message = "terminated", str(ended)
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
 
@@ -210,10 +253,12 @@ class Execution:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
         recorder = self._recorder
         reraise = None
-        if isinstance(exc, Terminated):  # a component ended the simulation: rows up to that step, not a failure
-            out.status, out.message = "terminated", str(exc)
-        elif isinstance(exc, Interrupted):  # a signal at a boundary: every computed row is kept
+        if isinstance(exc, Interrupted):  # a signal at a boundary: every computed row is kept
             out.status, out.message = "interrupted", str(exc)
+        elif isinstance(exc, Terminated):  # outside the loop (the loop's own is handled in _steps)
+            out.status, out.message = "terminated", str(exc)
+        elif isinstance(exc, ComponentDiverged):
+            out.status, out.message = "diverged", f"diverged: {exc}"
         elif isinstance(exc, RunError):
             out.status, out.message = "failed", str(exc)
         else:

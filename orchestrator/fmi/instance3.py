@@ -192,7 +192,7 @@ class Instance3(Instance):
                 raise self.fail(f"fmi3DoStep(t = {t:.9g}, h = {h_c.value:g}) asked for event handling (eventHandlingNeeded = true); "
                                 "uavcosim does not use event mode (instantiated with eventModeUsed = false)", None, t)
             raise Terminated(f"component '{self.name}' ({self.cm.path.name}) ended the simulation: fmi3DoStep(t = {t:.9g}, "
-                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s")
+                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s", self.name, t)
 
         return do_step
 

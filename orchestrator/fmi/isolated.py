@@ -148,6 +148,7 @@ class IsolatedInstance(Instance):
         self.cm, self.name = cm, cm.name
         self.log = collections.deque(maxlen=self.LOG_KEEP)
         self.warnings = self.warn_calls = 0
+        self.failure_logged = False  # as Instance: an ERROR/FATAL message makes a discard a failure
         self.unzip_dir = None
         self.t, self.phase = math.nan, "instantiate"
         self.timeout = timeout
@@ -182,6 +183,8 @@ class IsolatedInstance(Instance):
         self.log.append(text)
         if text.startswith("[WARNING]"):
             self.warnings += 1
+        elif text.startswith(("[ERROR]", "[FATAL]")):
+            self.failure_logged = True
 
     # -- the entry points of the hot loop
 

@@ -35,14 +35,26 @@ def read_model_description(path: Path | str):
         with zipfile.ZipFile(path) as z:
             if "modelDescription.xml" not in z.namelist():
                 raise InputError(f"{path}: not an FMU: the archive has no modelDescription.xml")
+    declared = _declared_fmi_version(path)
+    if declared is not None and not declared.startswith(("2.", "3.")):  # fmpy would read it as that version and fail unclearly
+        raise InputError(f"{path}: modelDescription.xml declares fmiVersion=\"{declared}\"; only FMI 2.0 and FMI 3.0 "
+                         "Co-Simulation FMUs are supported")
     try:
         md = fmpy_read(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
-        raise InputError(f"{path}: cannot read modelDescription.xml: {exc}") from None
+        why = (_bad_structure_index(path) if isinstance(exc, IndexError) else None) or str(exc)
+        if declared is not None and declared.startswith("3."):  # e.g. FMI 2.0 content under a 3.0 header
+            why = f"it declares fmiVersion=\"{declared}\", and as FMI 3.0 it is not valid: {type(exc).__name__}: {why}"
+        raise InputError(f"{path}: cannot read modelDescription.xml: {why}") from None
     if not str(md.fmiVersion).startswith(("2.", "3.")):
         raise InputError(f"{path}: FMI version {md.fmiVersion}; only FMI 2.0 and FMI 3.0 Co-Simulation FMUs are supported")
     if md.coSimulation is None:
         raise InputError(f"{path}: the FMU does not support Co-Simulation (only Model Exchange); a Co-Simulation FMU is needed")
+    for v in md.modelVariables if not is_fmi3(md) else ():  # fmpy keeps any text; later messages would blame the scenario
+        for attr, allowed in (("causality", CAUSALITIES), ("variability", VARIABILITIES)):
+            if getattr(v, attr) not in allowed:
+                raise InputError(f"{path}: modelDescription.xml: variable '{v.name}' has {attr} '{getattr(v, attr)}', "
+                                 f"not one of FMI 2.0's {', '.join(allowed)}")
     return md
 
 
@@ -63,6 +75,55 @@ def capability_findings(md) -> list[str]:
         found.append("declares it may return early from fmi3DoStep: uavcosim instantiates it with earlyReturnAllowed = false "
                      "and fails the run if a step returns early anyway")
     return found
+
+
+CAUSALITIES = ("parameter", "calculatedParameter", "input", "output", "local", "independent")
+VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
+
+
+def _xml_root(path: Path):
+    import xml.etree.ElementTree as ET
+
+    if path.is_dir():
+        return ET.parse(path / "modelDescription.xml").getroot()
+    with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+        return ET.parse(f).getroot()
+
+
+def _bad_structure_index(path: Path) -> str | None:
+    """A ModelStructure index or dependency that names no variable (fmpy says "list index out of range")."""
+    try:
+        root = _xml_root(path)
+    except Exception:  # noqa: BLE001 - unreadable: fmpy's own message stays
+        return None
+    if not root.get("fmiVersion", "").startswith("2."):  # FMI 3.0 variables are not ScalarVariables
+        return None
+    n = len(root.findall("./ModelVariables/ScalarVariable"))
+    for section in root.findall("./ModelStructure/*"):
+        for u in section.findall("Unknown"):
+            refs = [u.get("index", "")] + (u.get("dependencies") or "").split()
+            bad = next((r for r in refs if not r.isdigit() or not 1 <= int(r) <= n), None)
+            if bad is not None:
+                return (f"ModelStructure/{section.tag}: <Unknown index=\"{u.get('index')}\"> refers to variable {bad}, "
+                        f"but there are {n} ScalarVariables (indices are 1-based)")
+    return None
+
+
+def _declared_fmi_version(path: Path) -> str | None:
+    """The fmiVersion attribute of the root element (None if it cannot be read: fmpy reports that)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        if path.is_dir():
+            source = open(path / "modelDescription.xml", "rb")
+        else:
+            source = zipfile.ZipFile(path).open("modelDescription.xml")
+        with source:
+            for _event, elem in ET.iterparse(source, events=("start",)):
+                return elem.get("fmiVersion")
+    except (OSError, ET.ParseError, zipfile.BadZipFile, KeyError):
+        return None
+    return None
 
 
 def unit_of(v) -> str | None:

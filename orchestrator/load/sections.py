@@ -19,6 +19,7 @@ from ..model import (
     FAULT_COMMON_KEYS,
     FAULT_TYPES,
     ISOLATIONS,
+    MAX_STEPS,
     ComponentSpec,
     Connection,
     FaultEventSpec,
@@ -186,6 +187,9 @@ def _simulation(ctx: Reader, doc: dict) -> dict[str, Any]:
     if tf is not None and t0 is not None and h is not None:
         if tf <= t0:
             ctx.error(k + ("stop_time",), f"expected stop_time > start_time ({t0}), got {tf}")
+        elif (tf - t0) / h > MAX_STEPS:
+            ctx.error(k + ("stop_time",), f"stop_time = {tf:g} s is {(tf - t0) / h:.3g} macro steps of {h:g} s; "
+                                          f"at most {MAX_STEPS:.0e} are allowed in one run")
         elif not is_multiple(tf - t0, h):
             ctx.error(k + ("stop_time",), f"stop_time - start_time = {tf - t0:g} s is not an integer multiple of the macro step {h:g} s")
     ctx.step = h
@@ -329,7 +333,12 @@ def _faults(ctx: Reader, doc: dict) -> list[FaultSpec]:
     names = [f.name for f in faults]
     for f in faults:
         if names.count(f.name) > 1:
-            ctx.error(("faults", f.index, "name"), f"fault name '{f.name}' is used more than once; give each fault a distinct 'name'")
+            given = isinstance(faults_raw[f.index], dict) and "name" in faults_raw[f.index]
+            if given:
+                ctx.error(("faults", f.index, "name"), f"fault name '{f.name}' is used more than once; give each fault a distinct 'name'")
+            else:  # the default name: nobody wrote it, so say where it comes from
+                ctx.error(("faults", f.index), f"another '{f.type}' fault acts on '{f.target}' too; both get the default name "
+                                               f"'{f.name}' (type@target), which overrides address faults by: give each a distinct 'name'")
     return faults
 
 
@@ -431,7 +440,9 @@ def _fault_type_rules(ctx: Reader, f: dict, ftype: str | None, fk: tuple, params
                 ctx.error(fk + ("steps",), f"expected a whole number of steps >= 0, got {v!r}")
         h = ctx.step
         for v in values("delay"):
-            if v is not None and h is not None and v > 0 and not is_multiple(v, h):
+            if v is not None and v < 0:
+                ctx.error(fk + ("delay",), f"expected a delay >= 0 s, got {v!r}")
+            elif v is not None and h is not None and v > 0 and not is_multiple(v, h):
                 ctx.error(fk + ("delay",), f"delay {v:g} s is not an integer multiple of the macro step {h:g} s")
     if ftype == "noise" and params.get("sigma", 0) < 0:
         ctx.error(fk + ("sigma",), "expected sigma >= 0")

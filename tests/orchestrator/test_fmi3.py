@@ -211,7 +211,9 @@ def test_terminate_simulation_ends_the_run_as_terminated_with_exit_0(scenario, t
     assert "terminateSimulation = true; the run ends at t = 0.02 s" in doc["message"]
     with open(out / "results.csv") as f:
         rows = [row for row in csv.reader(f) if row and not row[0].startswith("#")]
-    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015]
+    # the one convention of errors.Terminated (FMI 2.0 too): every row up to t_k, the last at t_k
+    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015, 0.02]
+    assert not (out / "INCOMPLETE").exists()  # a normal end
     assert "terminated" in capsys.readouterr().out
 
 

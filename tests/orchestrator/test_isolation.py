@@ -178,3 +178,14 @@ def test_checkpoints_with_an_isolated_component_are_refused_before_the_run(write
     msg = str(e.value)
     assert msg.startswith("--save-state-at: ") and "component 'a'" in msg and 'runs with isolation = "process"' in msg
     assert not (tmp_path / "o" / "results.csv").exists()
+
+
+def test_an_isolated_component_ends_the_run_terminated_or_diverged_as_in_process(misbehaver, tmp_path):
+    # Misbehaver mode 3: fmi2Discard + fmi2Terminated at t = 0.05 s (the one errors.Terminated)
+    p = tmp_path / "m.toml"
+    p.write_text(f'[simulation]\nstop_time = 0.1\nstep = 0.005\n[components.m]\nfmu = "{misbehaver}"\n'
+                 "parameters = { mode = 3, at = 0.05 }\n", encoding="utf-8")
+    inproc, iso = _run(p), _run(p, force="process")
+    assert inproc.status == iso.status == "terminated", (inproc.message, iso.message)
+    assert inproc.message == iso.message and "component 'm'" in iso.message
+    assert np.array_equal(inproc.data, iso.data) and iso.data[-1, 0] == 0.05

@@ -30,11 +30,14 @@ import time
 from types import SimpleNamespace
 
 from ..errors import RunError
+from ..interrupts import STOP, Interrupted
 from .instance import Instance
 from .worker import MARKER, MAX_PACKET, PREFETCH_BASE
 
 START_TIMEOUT = 60.0  # s for a fresh interpreter to import fmpy and say ready (not an FMI call)
 FREE_TIMEOUT = 5.0  # s for fmi2Terminate + fmi2FreeInstance at the end before the worker is killed
+POLL_SLICE = 0.25  # s between looks at the signal flag while a call is in progress
+INTERRUPT_GRACE = 2.0  # s a signal waits for the call in progress (the boundary) before its worker is killed
 
 
 class WorkerDied(Exception):
@@ -43,6 +46,10 @@ class WorkerDied(Exception):
     def __init__(self, why: str):
         super().__init__(why)
         self.why = why
+
+
+class WorkerHangs(Exception):
+    """A signal came while the worker was in a call that then did not return within INTERRUPT_GRACE."""
 
 
 class _Channel:
@@ -71,13 +78,21 @@ class _Channel:
         self.poll.register(parent, select.POLLIN)
 
     def receive(self, timeout: float | None, on_log) -> tuple:
-        """The next reply; log packets on the way go to ``on_log``. WorkerDied on EOF or timeout."""
+        """The next reply; log packets on the way go to ``on_log``. WorkerDied on EOF or timeout,
+        WorkerHangs when a signal has waited INTERRUPT_GRACE for the call to return."""
         deadline = None if timeout is None else time.monotonic() + timeout
+        signalled_at = None
         while True:
-            if deadline is not None:
-                left = deadline - time.monotonic()
-                if left <= 0 or not self.poll.poll(1000 * left):
-                    raise WorkerDied(f"did not return within step_timeout = {timeout:g} s (timeout; its worker process was killed)")
+            now = time.monotonic()
+            wait = POLL_SLICE if deadline is None else min(POLL_SLICE, deadline - now)
+            if wait <= 0:
+                raise WorkerDied(f"did not return within step_timeout = {timeout:g} s (timeout; its worker process was killed)")
+            if not self.poll.poll(1000 * wait):  # nothing yet: a signal may be waiting for this call
+                if STOP.signum:
+                    signalled_at = now if signalled_at is None else signalled_at
+                    if now - signalled_at >= INTERRUPT_GRACE:
+                        raise WorkerHangs()
+                continue
             try:
                 n = self.sock.recv_into(self.buf)
             except OSError:
@@ -241,6 +256,9 @@ class IsolatedInstance(Instance):
             reply = self._ch.receive(self.timeout, self._on_log)
         except WorkerDied as exc:
             raise self._died(exc.why, what) from None
+        except WorkerHangs:  # the user asked to stop and the FMU does not return: end it, as interrupted
+            died = self._died(f"did not return within {INTERRUPT_GRACE:g} s of the signal, so its worker process was killed", what)
+            raise Interrupted(STOP.signum, f"while {died}") from None
         except OSError as exc:  # the socket is gone: the worker has died
             raise self._died(self._ch._death() if self._ch.proc.poll() is not None else str(exc), what) from None
         _, results, error = reply

@@ -36,17 +36,18 @@ def main(argv: list[str] | None = None) -> int:
     from .errors import UavcosimError
     from .interrupts import handled
 
-    command = "?"
+    given = sys.argv[1:] if argv is None else argv
+    command = next((a for a in given if not a.startswith("-")), "")  # for a message before parsing ends
     with handled():  # SIGINT/SIGTERM/SIGHUP: a message and 128 + N, never a traceback (interrupts.py)
         try:
             args = make_parser().parse_args(argv)
             command = args.command
             return int(args._module.run(args) or 0)
         except UavcosimError as exc:
-            print(f"uavcosim {command}: error: {exc}", file=sys.stderr)
+            print(f"uavcosim {command}: error: {exc}".replace("uavcosim : ", "uavcosim: "), file=sys.stderr)
             return exc.exit_code
         except KeyboardInterrupt:
-            print(f"uavcosim {command}: interrupted", file=sys.stderr)
+            print(f"uavcosim {command}: interrupted".replace("uavcosim : ", "uavcosim: "), file=sys.stderr)
             return 130
 
 

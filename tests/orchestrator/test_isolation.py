@@ -189,3 +189,20 @@ def test_an_isolated_component_ends_the_run_terminated_or_diverged_as_in_process
     assert inproc.status == iso.status == "terminated", (inproc.message, iso.message)
     assert inproc.message == iso.message and "component 'm'" in iso.message
     assert np.array_equal(inproc.data, iso.data) and iso.data[-1, 0] == 0.05
+
+
+def test_an_isolated_plant_reports_its_own_divergence_as_in_process(tmp_path, capsys):
+    # the plant's guard: a stuck 1e200 N.m torque makes its step fail with "diverged" in its log
+    from pathlib import Path
+
+    from uavcosim.cli import main
+
+    repo = Path(__file__).resolve().parents[2]
+    p = tmp_path / "d.toml"
+    p.write_text(f'extends = "{repo / "scenarios/paper/nas_nominal.toml"}"\n[simulation]\nstop_time = 0.05\n'
+                 '[[faults]]\ntarget = "attitude.tau_p -> plant.tau_p"\ntype = "stuck"\nvalue = 1e200\nstart = 0.02\n')
+    base = ["run", str(p), "--fmu-dir", str(repo / "build" / "fmus"), "--quiet", "--no-plots"]
+    assert main(base + ["--out", str(tmp_path / "in")]) == 3
+    assert main(base + ["--out", str(tmp_path / "iso"), "--isolation", "process"]) == 3
+    assert "component 'plant' (QuadrotorPlant.fmu) detected a divergence" in capsys.readouterr().err
+    assert (tmp_path / "in" / "results.csv").read_bytes() == (tmp_path / "iso" / "results.csv").read_bytes()

@@ -29,6 +29,7 @@ import tempfile
 import time
 from types import SimpleNamespace
 
+from .. import errors
 from ..errors import RunError
 from ..interrupts import STOP, Interrupted
 from .instance import Instance
@@ -275,7 +276,10 @@ class IsolatedInstance(Instance):
     def _raise(self, ops: list[tuple], error: tuple) -> None:
         i, kind, detail = error
         if kind == "runerror":
-            raise RunError(detail)
+            name, message, component, t = detail
+            if name in ("ComponentDiverged", "Terminated"):  # the outcome a component decided (errors.py)
+                raise getattr(errors, name)(message, component, t)
+            raise RunError(message)
         what = self._describe(ops, i)
         if kind == "status":
             raise self.fail(what, detail, self.t)

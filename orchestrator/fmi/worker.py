@@ -87,8 +87,9 @@ class Worker:
             MARKER.pack_into(self.marker, 0, i)
             try:
                 res = getattr(self, "op_" + op[0])(*op[1:])
-            except RunError as exc:
-                return (results, (i, "runerror", str(exc))), False
+            except RunError as exc:  # its kind travels too: a Terminated or ComponentDiverged stays one
+                return (results, (i, "runerror", (type(exc).__name__, str(exc), getattr(exc, "component", None),
+                                                   getattr(exc, "t", None)))), False
             except Exception as exc:
                 return (results, (i, "exc", f"{type(exc).__name__}: {exc}")), False
             if op[0] == "free":

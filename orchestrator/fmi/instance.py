@@ -225,25 +225,35 @@ class Instance:
             return self.call(f"fmi2GetBoolean({v.name})", lambda: fmu.getBoolean([v.vr]))[0]
         return self.call(f"fmi2GetString({v.name})", lambda: fmu.getString([v.vr]))[0]
 
-    # -- the FMU's state as bytes (fmi2GetFMUstate + fmi2SerializeFMUstate; checkpoints)
+    # -- the FMU's state as bytes (Get + Serialize FMU state; checkpoints)
+
+    # (FMI function prefix, the FMU slave's spelling of "FMUstate", of "deSerialize"): FMI 3.0
+    # and fmpy's FMU3Slave spell them "FMUState" and "deserialize" (Instance3 overrides this)
+    STATE_API = ("fmi2", "FMUstate", "deSerialize")
+
+    def _state_calls(self):
+        fmi, st, de = self.STATE_API
+        fmu = self.fmu
+        get, set_, free = (getattr(fmu, f"{verb}{st}") for verb in ("get", "set", "free"))
+        return fmi, st, de, fmu, get, set_, free
 
     def serialized_state(self) -> bytes:
         """The FMU's whole state now, serialised by the FMU itself; the FMU-side state is freed."""
-        fmu = self.fmu
-        state = self.call("fmi2GetFMUstate", fmu.getFMUstate)
+        fmi, st, _, fmu, get, _, free = self._state_calls()
+        state = self.call(f"{fmi}Get{st}", get)
         try:
-            return bytes(self.call("fmi2SerializeFMUstate", lambda: fmu.serializeFMUstate(state)))
+            return bytes(self.call(f"{fmi}Serialize{st}", lambda: getattr(fmu, f"serialize{st}")(state)))
         finally:
-            self.call("fmi2FreeFMUstate", lambda: fmu.freeFMUstate(state))
+            self.call(f"{fmi}Free{st}", lambda: free(state))
 
     def restore_serialized_state(self, data: bytes) -> None:
         """Put the FMU into a state written by :meth:`serialized_state` (of an instance of the same FMU)."""
-        fmu = self.fmu
-        state = self.call("fmi2DeSerializeFMUstate", lambda: fmu.deSerializeFMUstate(data))
+        fmi, st, de, fmu, _, set_, free = self._state_calls()
+        state = self.call(f"{fmi}{de[0].upper()}{de[1:]}{st}", lambda: getattr(fmu, f"{de}{st}")(data))
         try:
-            self.call("fmi2SetFMUstate", lambda: fmu.setFMUstate(state))
+            self.call(f"{fmi}Set{st}", lambda: set_(state))
         finally:
-            self.call("fmi2FreeFMUstate", lambda: fmu.freeFMUstate(state))
+            self.call(f"{fmi}Free{st}", lambda: free(state))
 
     def terminate_and_free(self, terminate: bool = True) -> None:
         if self.fmu is None:

@@ -67,6 +67,7 @@ class Instance3(Instance):
     """One instantiated FMU3Slave; the same attributes and methods as :class:`Instance`."""
 
     fmi_version = 3
+    STATE_API = ("fmi3", "FMUState", "deserialize")
 
     def __init__(self, cm, logging_on: bool = True):
         self.cm = cm
@@ -235,24 +236,6 @@ class Instance3(Instance):
             value = int(value)
         setter = getattr(self.fmu, f"set{type_}")
         self.call(f"fmi3Set{type_}({v.name})", lambda: setter([v.vr], [value]))
-
-    def serialized_state(self) -> bytes:
-        """The FMU's whole state now (fmi3GetFMUState + fmi3SerializeFMUState); the FMU-side state is freed."""
-        fmu = self.fmu
-        state = self.call("fmi3GetFMUState", fmu.getFMUState)
-        try:
-            return bytes(self.call("fmi3SerializeFMUState", lambda: fmu.serializeFMUState(state)))
-        finally:
-            self.call("fmi3FreeFMUState", lambda: fmu.freeFMUState(state))
-
-    def restore_serialized_state(self, data: bytes) -> None:
-        """Put the FMU into a state written by :meth:`serialized_state` (of an instance of the same FMU)."""
-        fmu = self.fmu
-        state = self.call("fmi3DeserializeFMUState", lambda: fmu.deserializeFMUState(data))
-        try:
-            self.call("fmi3SetFMUState", lambda: fmu.setFMUState(state))
-        finally:
-            self.call("fmi3FreeFMUState", lambda: fmu.freeFMUState(state))
 
     def get_value(self, v) -> Any:
         if v.vr in self._elements:

@@ -324,16 +324,22 @@ def fault_name(f: dict) -> str | None:
     return None
 
 
+def _array_of_tables(ctx: Reader, doc: dict, key: str, parse) -> list:
+    """``[[key]]`` entries parsed one by one with ``parse(ctx, index, entry)``; those it refuses
+    (None, their problems reported) are left out."""
+    raw = doc.get(key, [])
+    if not isinstance(raw, list):
+        ctx.error((key,), f"expected an array of tables ([[{key}]])")
+        raw = []
+    return [x for x in (parse(ctx, i, entry) for i, entry in enumerate(raw)) if x is not None]
+
+
 def _faults(ctx: Reader, doc: dict) -> list[FaultSpec]:
-    faults_raw = doc.get("faults", [])
-    if not isinstance(faults_raw, list):
-        ctx.error(("faults",), "expected an array of tables ([[faults]])")
-        faults_raw = []
-    faults = [f for f in (_fault(ctx, i, f) for i, f in enumerate(faults_raw)) if f is not None]
+    faults = _array_of_tables(ctx, doc, "faults", _fault)
     names = [f.name for f in faults]
     for f in faults:
         if names.count(f.name) > 1:
-            given = isinstance(faults_raw[f.index], dict) and "name" in faults_raw[f.index]
+            given = isinstance(doc["faults"][f.index], dict) and "name" in doc["faults"][f.index]
             if given:
                 ctx.error(("faults", f.index, "name"), f"fault name '{f.name}' is used more than once; give each fault a distinct 'name'")
             else:  # the default name: nobody wrote it, so say where it comes from
@@ -529,11 +535,7 @@ def _metrics(ctx: Reader, doc: dict) -> MetricsSpec:
 
 
 def _plots(ctx: Reader, doc: dict) -> list[PlotSpec]:
-    plots_raw = doc.get("plots", [])
-    if not isinstance(plots_raw, list):
-        ctx.error(("plots",), "expected an array of tables ([[plots]])")
-        plots_raw = []
-    plots = [p for p in (_plot(ctx, j, p) for j, p in enumerate(plots_raw)) if p is not None]
+    plots = _array_of_tables(ctx, doc, "plots", _plot)
     files_ = [p.file for p in plots]
     for fname in sorted({x for x in files_ if files_.count(x) > 1}):
         ctx.error(("plots",), f"two plots write the same file '{fname}'; give them distinct 'file' or 'title'")

@@ -67,12 +67,12 @@ class Validation:
 def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, overrides: Overrides = (),
                    step: float | None = None, stop_time: float | None = None, coupling: str | None = None,
                    builder: ComponentBuilder | None = None, allow_large_output: bool = False,
-                   isolation: str | None = None) -> Validation:
+                   isolation: str | None = None, results_csv: bool = True) -> Validation:
     """Everything checkable before instantiating anything: the scenario, then against the FMUs'
     model descriptions, then the plan and the size of results.csv (a warning above
     LARGE_OUTPUT_BYTES, an error above OUTPUT_LIMIT_BYTES unless ``allow_large_output``).
-    ``isolation`` (``run --isolation``) is forced on every component before the checks.
-    InputError only for a file that cannot be read at all."""
+    ``isolation`` (``run --isolation``) is forced on every component before the checks;
+    ``results_csv=False`` (a run that writes none) skips the size check. InputError only for a file that cannot be read at all."""
     from .engine.plan import make_plan
     from .errors import RunError
     from .load import load
@@ -101,7 +101,8 @@ def check_scenario(path_or_scenario: Path | str | Scenario, *, fmu_dir=None, ove
         plan = make_plan(system)
     except RunError as exc:  # a connection the master cannot carry
         return Validation(problems + [Problem("error", str(exc))], sc, system)
-    return Validation(problems + output_problems(system, plan, allow_large_output), sc, system, plan)
+    size = output_problems(system, plan, allow_large_output) if results_csv else []
+    return Validation(problems + size, sc, system, plan)
 
 
 def output_problems(system, plan, allow_large_output: bool) -> list[Problem]:
@@ -179,7 +180,8 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
-                 resume_from: Path | str | None = None, allow_large_output: bool = False) -> RunResult:
+                 resume_from: Path | str | None = None, allow_large_output: bool = False,
+                 results_csv: bool = True) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -189,7 +191,8 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
 
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
-    expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``.
+    expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
+    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it).
 
     ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
     written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
@@ -211,8 +214,9 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     system = load_system(sc, fmu_dir)
     checkpoints = prepare(system, out, save_state_at, resume_from)
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc))
-    raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv)
+    if results_csv:
+        raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
     with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it
         run_outputs.prepare(out, sc)
         try:

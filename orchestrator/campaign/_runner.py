@@ -33,9 +33,11 @@ def load_point(scenario: Path | str, overrides: dict[str, Any], *, label: str = 
         raise  # pragma: no cover - an InputError always carries an error
 
 
-def check_against_fmus(sc: Scenario, fmu_dir=None) -> None:
-    """The point's checks that need the FMUs' model descriptions and the plan (no instantiation)."""
-    raise_if_errors(api.check_scenario(sc, fmu_dir=fmu_dir).problems, f"{sc.path}: the point does not fit its FMUs")
+def check_against_fmus(sc: Scenario, fmu_dir=None, *, results_csv: bool = True) -> None:
+    """The point's checks that need the FMUs' model descriptions and the plan (no instantiation);
+    ``results_csv``: the run will write one (then its size is checked too)."""
+    raise_if_errors(api.check_scenario(sc, fmu_dir=fmu_dir, results_csv=results_csv).problems,
+                    f"{sc.path}: the point does not fit its FMUs")
 
 
 def build_components(sc: Scenario, fmu_dir=None, builder: api.ComponentBuilder | None = None) -> dict[str, Path]:
@@ -44,9 +46,11 @@ def build_components(sc: Scenario, fmu_dir=None, builder: api.ComponentBuilder |
     return {name: c.resolve_fmu(fmu_dir).resolve() for name, c in sc.components.items()}
 
 
-def run_point(scenario: Path | str, overrides: dict[str, Any], fmus: dict[str, str], out_dir: Path | str) -> dict[str, Any]:
+def run_point(scenario: Path | str, overrides: dict[str, Any], fmus: dict[str, str], out_dir: Path | str, *,
+              results_csv: bool = True) -> dict[str, Any]:
     """Run one point with each component's FMU at the given local file; return metrics.json's document.
 
-    No build, no plots, no progress output: the campaign has built and shipped the FMUs."""
+    No build, no plots, no progress output: the campaign has built and shipped the FMUs. Without
+    ``results_csv`` (a campaign that keeps no run folder) the run writes none: same metrics."""
     sc = api.with_fmus(load_point(scenario, overrides), fmus)
-    return api.run_scenario(sc, out_dir, plots=False).metrics
+    return api.run_scenario(sc, out_dir, plots=False, results_csv=results_csv).metrics

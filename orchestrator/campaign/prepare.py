@@ -92,7 +92,7 @@ def prepare(campaign: Campaign, fmu_dir=None, builder=None) -> Prepared:
             sig = _check_signature(p)
             if sig not in checked:
                 try:
-                    _runner.check_against_fmus(sc, fmu_dir)
+                    _runner.check_against_fmus(sc, fmu_dir, results_csv=campaign.keep == "csv")
                     checked[sig] = None
                 except InputError as exc:
                     checked[sig] = str(exc)

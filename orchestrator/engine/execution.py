@@ -106,7 +106,7 @@ class Execution:
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
-                 needed_columns: list[str] | None = None, checkpoints=None):
+                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True):
         self.system = system
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
@@ -115,6 +115,10 @@ class Execution:
         self.warn_cb = warn
         self.logging_on = logging_on
         self.background_writer = background_writer  # None: a forked writer process where possible
+        # False: no results.csv in out_dir (the metrics come from the ColumnStore all the same): the
+        # writer's formatting costs 0.17 s CPU per 30 s flight (30 % of the run's own), which a
+        # campaign that keeps only metrics would pay on the core another worker needs
+        self.results_csv = results_csv and self.out_dir is not None
         self.checkpoints = checkpoints  # engine.checkpoint.Checkpointing, or None
         # rows in memory only without results.csv (unless asked): a long run must not grow in memory;
         # a checkpoint holds every row so far, so a run with checkpoints keeps them
@@ -149,8 +153,9 @@ class Execution:
         reraise: BaseException | None = None
         with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
             try:
-                if self.out_dir is not None:  # before any FMU is loaded: the writer may fork
+                if self.out_dir is not None:
                     self.out_dir.mkdir(parents=True, exist_ok=True)
+                if self.results_csv:  # before any FMU is loaded: the writer may fork
                     writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
                 for name in sc.components:
                     cm = self.system.components[name]
@@ -180,7 +185,7 @@ class Execution:
         return ExecutionResult(
             status=out.status, message=out.message, columns=columns, rows_in_memory=data,
             wall_time=_time.perf_counter() - wall0, rows=recorder.n_flushed if recorder is not None else 0,
-            results_csv=self.out_dir / RESULTS_CSV if self.out_dir is not None else None,
+            results_csv=self.out_dir / RESULTS_CSV if self.results_csv else None,
             store=recorder.store if recorder is not None else None,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,

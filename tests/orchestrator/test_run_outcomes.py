@@ -7,7 +7,7 @@ import csv
 import json
 from pathlib import Path
 
-from uavcosim.api import load_scenario, run_scenario
+from uavcosim.api import check_scenario, load_scenario, run_scenario
 from uavcosim.cli import main
 from uavcosim.engine import Execution
 from uavcosim.run_outputs import needed_columns
@@ -80,6 +80,19 @@ def test_a_run_with_results_csv_keeps_no_rows_in_memory_and_the_same_metrics(wri
     assert res.metrics["metrics"]["fit"]["samples"] == 801
     # the rows are still there for a library caller: read back from results.csv, exactly
     assert (res.execution.data == kept.data).all()
+
+
+def test_a_run_without_results_csv_writes_none_and_has_the_same_metrics(write_scenario, tmp_path):
+    """results_csv=False (campaign runs that keep no folder): no writer, no file, metrics.json and
+    fault_events.csv as with the file; the size limit of results.csv does not apply."""
+    sc = load_scenario(write_scenario(LONG))
+    with_csv = run_scenario(sc, tmp_path / "csv", plots=False)
+    without = run_scenario(sc, tmp_path / "none", plots=False, results_csv=False)
+    assert sorted(p.name for p in (tmp_path / "none").iterdir()) == ["fault_events.csv", "metrics.json"]
+    assert without.metrics["metrics"] == with_csv.metrics["metrics"] and without.metrics["steps"] == 1200
+    assert without.execution.results_csv is None and without.status == "complete"
+    big = load_scenario(write_scenario(LONG.replace("stop_time = 12.0", "stop_time = 2e5"), "big.toml"))
+    assert not check_scenario(big, results_csv=False).errors and check_scenario(big).errors
 
 
 def test_run_prints_validates_warnings_and_the_expected_size(write_scenario, tmp_path, capsys):

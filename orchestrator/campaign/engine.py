@@ -8,7 +8,6 @@ processes of an embedded LocalCluster; ``scheduler`` uses an existing cluster in
 from __future__ import annotations
 
 import json
-import logging
 import os
 import sys
 import time
@@ -19,6 +18,7 @@ from typing import Any
 
 from ..errors import InputError, RunError, UavcosimError
 from . import table
+from .cluster import ClusterStart, close
 from .prepare import Prepared, prepare
 from .progress import CampaignProgress
 from .spec import Campaign, Point, load_campaign
@@ -46,13 +46,6 @@ class CampaignResult:
         return out
 
 
-def default_workers() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 def _check_state(out_dir: Path, fingerprint: str, campaign: Campaign, n_points: int, resume: bool) -> None:
     """Refuse to mix two campaigns in one folder, or to resume a campaign whose design or files changed."""
     state_file = out_dir / STATE
@@ -75,24 +68,6 @@ def _check_state(out_dir: Path, fingerprint: str, campaign: Campaign, n_points: 
     tmp = out_dir / f".{STATE}.tmp"
     tmp.write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
     os.replace(tmp, state_file)
-
-
-def _client(workers: int | None, scheduler: str | None):
-    """(client, cluster or None): an existing cluster, or an embedded one."""
-    import dask
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        try:
-            return Client(scheduler, timeout="20s"), None
-        except (OSError, TimeoutError) as exc:
-            raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
-    n = workers or default_workers()
-    # A worker that dies is a crashed row, never a silent re-run elsewhere (the sandbox makes this rare).
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
-                               silence_logs=logging.ERROR)
-    return Client(cluster), cluster
 
 
 def _row(point: Point, prepared: Prepared, reply: dict[str, Any]) -> dict[str, Any]:
@@ -127,17 +102,23 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
 
     ``builder`` (an :data:`uavcosim.api.ComponentBuilder`) builds bare-named components; without
     one they must already be built in ``fmu_dir`` (the command passes ``cmd_build.cli_builder``)."""
-    from distributed import as_completed
-
     stream = stream or sys.stderr
     t_start = time.perf_counter()
     campaign = load_campaign(path)
     out_dir = Path(out_dir) if out_dir else Path("results") / "campaigns" / campaign.name
     if workers is not None and workers < 1:
         raise InputError(f"--workers: expected a number >= 1, got {workers}")
-    prepared = prepare(campaign, fmu_dir, builder)
-    fingerprint = campaign.fingerprint(prepared.fingerprint_extra())
-    _check_state(out_dir, fingerprint, campaign, len(prepared.points), resume)
+    # the cluster starts while the points are validated, unless the journal already has them all
+    journal = table.read_journal(out_dir)
+    starting = None if all(p.run_id in journal for p in campaign.points()) else ClusterStart(workers, scheduler)
+    try:
+        prepared = prepare(campaign, fmu_dir, builder)
+        fingerprint = campaign.fingerprint(prepared.fingerprint_extra())
+        _check_state(out_dir, fingerprint, campaign, len(prepared.points), resume)
+    except BaseException:
+        if starting is not None:
+            starting.discard()
+        raise
     done = table.read_journal(out_dir)
     todo = [p for p in prepared.points if p.run_id not in done]
     progress = CampaignProgress(campaign.name, len(prepared.points), [r["status"] for r in done.values()],
@@ -147,50 +128,9 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
               file=stream)
     start_up = 0.0
     if todo:
-        client, cluster = _client(workers, scheduler)
-        try:
-            blobs = client.scatter(prepared.blobs, hash=True)
-            start_up = time.perf_counter() - t_start
-            session = uuid.uuid4().hex[:8]
-            keep = campaign.keep == "csv"
-            futures = {}
-            for p in todo:
-                sh = prepared.shipments[p.scenario]
-                needed = {h: blobs[h] for _, h in sh.files} | {h: blobs[h] for _, h, _ in sh.fmus}
-                fut = client.submit(run_task, {"overrides": p.overrides}, sh, needed, campaign.timeout, keep,
-                                    key=f"uavcosim-{campaign.name}-{p.run_id}-{session}", pure=False)
-                futures[fut] = p
-            last_table = time.perf_counter()
-            for fut in as_completed(list(futures)):
-                p = futures.pop(fut)
-                if fut.status == "error":
-                    reply = _failure_reply(fut.exception())
-                else:
-                    reply = fut.result()
-                fut.release()
-                if reply.get("files"):
-                    _keep_files(out_dir, p.run_id, reply.pop("files"))
-                row = _row(p, prepared, reply)
-                table.journal_row(out_dir, row)
-                done[p.run_id] = row
-                progress.update(row["status"])
-                if time.perf_counter() - last_table > TABLE_EVERY_S:
-                    table.write_tables(out_dir, list(done.values()), campaign.swept)
-                    last_table = time.perf_counter()
-        except BaseException as exc:
-            progress.close()
-            table.write_tables(out_dir, list(done.values()), campaign.swept)
-            rest = (f"{len(done)} of {len(prepared.points)} runs done; "
-                    f"`uavcosim campaign {path} --out {out_dir} --resume` runs the rest")
-            if isinstance(exc, (KeyboardInterrupt, UavcosimError)):
-                print(f"{campaign.name}: stopped with {rest}", file=stream)
-                raise
-            # the cluster itself failed (a lost scheduler, a broken connection): say so, keep what is done
-            raise RunError(f"the Dask cluster failed: {type(exc).__name__}: {exc}\n{rest}") from exc
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        start_up = _run_missing(starting, campaign, prepared, todo, done, out_dir, progress, f"{path}", t_start, stream)
+    elif starting is not None:
+        starting.discard()
     progress.close()
     rows = [done[p.run_id] for p in prepared.points]
     tables = table.write_tables(out_dir, rows, campaign.swept)
@@ -200,3 +140,53 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
 
         result.plots = plot_campaign(campaign, rows, out_dir)
     return result
+
+
+def _run_missing(starting: ClusterStart, campaign: Campaign, prepared: Prepared, todo: list[Point],
+                 done: dict[str, dict], out_dir: Path, progress: CampaignProgress, path: str, t_start: float, stream) -> float:
+    """Submit the points in ``todo``, journal each row into ``done`` as it arrives; return the
+    start-up time (until the first task could run). Whatever ends it, the tables keep what is done."""
+    from distributed import as_completed
+
+    client = cluster = None
+    try:
+        client, cluster = starting.get()
+        blobs = client.scatter(prepared.blobs, hash=True)
+        start_up = time.perf_counter() - t_start
+        session = uuid.uuid4().hex[:8]
+        keep = campaign.keep == "csv"
+        futures = {}
+        for p in todo:
+            sh = prepared.shipments[p.scenario]
+            needed = {h: blobs[h] for _, h in sh.files} | {h: blobs[h] for _, h, _ in sh.fmus}
+            fut = client.submit(run_task, {"overrides": p.overrides}, sh, needed, campaign.timeout, keep,
+                                key=f"uavcosim-{campaign.name}-{p.run_id}-{session}", pure=False)
+            futures[fut] = p
+        last_table = time.perf_counter()
+        for fut in as_completed(list(futures)):
+            p = futures.pop(fut)
+            reply = _failure_reply(fut.exception()) if fut.status == "error" else fut.result()
+            fut.release()
+            if reply.get("files"):
+                _keep_files(out_dir, p.run_id, reply.pop("files"))
+            row = _row(p, prepared, reply)
+            table.journal_row(out_dir, row)
+            done[p.run_id] = row
+            progress.update(row["status"])
+            if time.perf_counter() - last_table > TABLE_EVERY_S:
+                table.write_tables(out_dir, list(done.values()), campaign.swept)
+                last_table = time.perf_counter()
+        return start_up
+    except BaseException as exc:
+        progress.close()
+        table.write_tables(out_dir, list(done.values()), campaign.swept)
+        rest = (f"{len(done)} of {len(prepared.points)} runs done; "
+                f"`uavcosim campaign {path} --out {out_dir} --resume` runs the rest")
+        if isinstance(exc, (KeyboardInterrupt, UavcosimError)):
+            print(f"{campaign.name}: stopped with {rest}", file=stream)
+            raise
+        # the cluster itself failed (a lost scheduler, a broken connection): say so, keep what is done
+        raise RunError(f"the Dask cluster failed: {type(exc).__name__}: {exc}\n{rest}") from exc
+    finally:
+        if client is not None:
+            close(client, cluster)

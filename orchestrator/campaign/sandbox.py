@@ -63,6 +63,11 @@ class Sandbox:
         self.proc: subprocess.Popen | None = None
         self.runs = 0
 
+    def start(self) -> None:
+        """Start the child now if none runs (else :meth:`run` starts it)."""
+        if self.proc is None:
+            self._start()
+
     def _start(self) -> None:
         # The child's output goes to an unnamed temporary file: this side keeps a descriptor to quote
         # its end after a crash, and the file vanishes with the last process holding it.
@@ -100,6 +105,10 @@ class Sandbox:
 
     def run(self, request: dict, timeout: float) -> dict:
         """The child's reply, or ``{"status": "crashed"|"timeout", "message": ...}``."""
+        if self.proc is not None and self.proc.poll() is not None:
+            # it died between runs, so no point is lost: e.g. the thread that started it ended
+            # (PR_SET_PDEATHSIG follows the starting thread), as a closed in-process cluster's do
+            self._gone()
         if self.proc is None or (self.max_runs and self.runs >= self.max_runs):
             self.close()
             self._start()
@@ -129,6 +138,17 @@ def _die_with_parent() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
+def _import_the_run_path() -> None:
+    """What every run needs, imported before the first request rather than inside it: a child is
+    started early (worker.start_sandboxes), so this overlaps the campaign's own start-up."""
+    import fmpy.fmi2  # noqa: F401
+    import numpy  # noqa: F401
+
+    from .. import api, run_outputs, system  # noqa: F401
+    from ..engine import checkpoint, execution  # noqa: F401
+    from ..load import load  # noqa: F401
+
+
 def main() -> None:  # pragma: no cover - runs in the child
     _die_with_parent()
     # Ctrl-C at the terminal reaches the whole process group; the campaign decides what it means,
@@ -139,6 +159,8 @@ def main() -> None:  # pragma: no cover - runs in the child
     sys.stdout = sys.stderr
     requests = sys.stdin.buffer
     from .worker import execute
+
+    _import_the_run_path()
 
     while True:
         try:

@@ -17,16 +17,46 @@ from typing import Any
 from .prepare import Shipment, default_cache, materialise
 from .table import flatten
 
-_local = threading.local()  # one sandbox per worker thread (a worker may run several threads)
+# The sandboxes of this worker process not running a point now: a task takes one (or starts one,
+# so a worker with several threads has one per busy thread) and gives it back when done.
+_idle: list = []
+_idle_lock = threading.Lock()
 
 
-def _sandbox():
+def _new_sandbox():
     from .sandbox import Sandbox
 
-    sb = getattr(_local, "sandbox", None)
-    if sb is None:
-        sb = _local.sandbox = Sandbox(default_cache() / "logs")
-    return sb
+    return Sandbox(default_cache() / "logs")
+
+
+def start_sandboxes(n: int) -> int:
+    """Have ``n`` idle sandboxes with their child started (it imports in the background while the
+    campaign still prepares); run on each worker by ``client.run``. Returns how many are idle."""
+    with _idle_lock:
+        while len(_idle) < n:
+            _idle.append(_new_sandbox())
+        for sb in _idle:
+            sb.start()
+        return len(_idle)
+
+
+def stop_sandboxes() -> None:
+    """Close this process's idle sandboxes (their children exit)."""
+    with _idle_lock:
+        while _idle:
+            _idle.pop().close()
+
+
+def _take_sandbox():
+    with _idle_lock:
+        if _idle:
+            return _idle.pop()
+    return _new_sandbox()
+
+
+def _give_back(sb) -> None:
+    with _idle_lock:
+        _idle.append(sb)
 
 
 def _worker_name() -> str:
@@ -42,8 +72,11 @@ def run_task(point: dict, shipment: Shipment, blobs: dict[str, bytes], timeout: 
     """The Dask task: one point, start to finish, never raising for what the run itself does."""
     t0 = time.perf_counter()
     scenario, fmus = materialise(shipment, blobs, default_cache())
-    reply = _sandbox().run({"scenario": str(scenario), "overrides": point["overrides"], "fmus": fmus, "keep": keep},
-                           timeout)
+    sb = _take_sandbox()
+    try:
+        reply = sb.run({"scenario": str(scenario), "overrides": point["overrides"], "fmus": fmus, "keep": keep}, timeout)
+    finally:
+        _give_back(sb)
     reply.setdefault("wall_time_s", time.perf_counter() - t0)
     reply["task_time_s"] = time.perf_counter() - t0
     reply["worker"] = _worker_name()
@@ -58,7 +91,7 @@ def execute(req: dict) -> dict[str, Any]:
     out = Path(tempfile.mkdtemp(prefix="uavcosim-run-"))
     try:
         try:
-            data = _runner.run_point(req["scenario"], req["overrides"], req["fmus"], out)
+            data = _runner.run_point(req["scenario"], req["overrides"], req["fmus"], out, results_csv=bool(req.get("keep")))
         except UavcosimError as exc:
             return {"status": "failed", "message": str(exc)}
         except Exception as exc:  # noqa: BLE001 - an internal error is a failed row with its cause, never a dead campaign

@@ -21,3 +21,23 @@ def test_segfault_is_crashed_row_and_hang_is_timeout_row(write_campaign, crashy_
     assert by_mode[2]["status"] == "timeout"
     assert "3 s" in by_mode[2]["message"]
     assert len(res.rows) == 3 and res.ran == 3
+
+
+def test_a_child_that_died_between_runs_is_replaced_without_losing_a_row(crashy_scenario, crashy_fmu, tmp_path):
+    """E.g. the thread that started it ended (PR_SET_PDEATHSIG follows the thread): no point was
+    running, so the next point runs in a fresh child and is not a 'crashed' row."""
+    import signal
+
+    from uavcosim.campaign.sandbox import Sandbox
+
+    sb = Sandbox(tmp_path / "logs")
+    sb.start()
+    first = sb.proc
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    reply = sb.run({"scenario": str(crashy_scenario), "overrides": {}, "fmus": {"crashy": str(crashy_fmu)}, "keep": False}, 30)
+    try:
+        assert reply["status"] == "complete", reply
+        assert reply["metrics"]["final.crashy.y"] == 1.0 and sb.proc is not first
+    finally:
+        sb.close()

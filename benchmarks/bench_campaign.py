@@ -7,7 +7,10 @@ The campaign: scenarios/paper/nas_nominal.toml (30 s at 5 ms) with ``plant.m`` d
 so every run is a different point. Each campaign is timed from the shell as a user runs it
 (`uavcosim campaign ... --workers N`), start-up included: Python, the Dask cluster, validation of
 every point, shipping the FMUs. Medians of --repeat. The shell loop runs `uavcosim run --set
-plant.m=... --no-plots --quiet` once per point, one after another.
+plant.m=... --no-plots --quiet` once per point, one after another. "The machine": the same runs as
+plain function calls in 1 process and split over 2 processes (no Dask, no sandbox, no results.csv),
+timed right after each campaign pair: on a shared virtual machine the parallelism two busy cores
+give varies with the host's load, and this is the ceiling any 2-worker campaign can reach then.
 
 Machinery per run, with one worker (runs one after another): on the worker, the task's time minus
 the run's own wall time (what metrics.json reports for a `uavcosim run`); end to end, the median
@@ -69,6 +72,30 @@ def timed_campaign(folder: Path, runs: int, workers: int, seed: int) -> dict:
     return {"wall": wall, "start_up": start_up, "rows": rows, "intervals": [b - a for a, b in itertools.pairwise(done)]}
 
 
+def plain_runs(n: int, seed: int) -> None:
+    """In this process: ``n`` runs of the campaign's points one after another, without Dask, the
+    sandbox or results.csv (what a campaign run does, nothing else): the machine's own parallelism."""
+    import random
+
+    from uavcosim.campaign import _runner
+
+    fmus = {name: str(p) for name, p in _runner.build_components(_runner.load_point(SCENARIO, {}), None).items()}
+    rng = random.Random(seed)
+    for _ in range(n):
+        with tempfile.TemporaryDirectory() as out:
+            _runner.run_point(SCENARIO, {"plant.m": rng.uniform(0.06, 0.065)}, fmus, out, results_csv=False)
+
+
+def timed_plain(runs: int, processes: int, seed: int) -> float:
+    """Wall time of ``runs`` plain runs split over ``processes`` processes started together."""
+    cmd = [sys.executable, __file__, "--plain-runs", str(runs // processes), "--seed", str(seed)]
+    t = time.perf_counter()
+    procs = [subprocess.Popen(cmd, cwd=ROOT) for _ in range(processes)]
+    if any(p.wait() != 0 for p in procs):
+        raise SystemExit("a plain run failed")
+    return time.perf_counter() - t
+
+
 def rss_kb(pid: int) -> int:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -121,16 +148,24 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-speed", action="store_true", help="only the memory measurement")
     ap.add_argument("--sandbox-max-runs", type=int, default=0,
                     help="replace each sandbox after this many runs in the memory measurement (default 0: never, to see any growth)")
+    ap.add_argument("--plain-runs", type=int, default=0, help=argparse.SUPPRESS)  # the child of timed_plain
+    ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.plain_runs:
+        plain_runs(args.plain_runs, args.seed)
+        return 0
     run_cli(["build"])  # so that no timing below includes building the FMUs
     print(f"machine         {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the start (other work shares the cores)")
     with tempfile.TemporaryDirectory(prefix="bench_campaign_") as tmp:
         folder = Path(tmp)
         if not args.skip_speed:
             res = {1: [], 2: []}
+            plain = {1: [], 2: []}
             for rep in range(args.repeat):
                 for w in (1, 2):  # interleaved, so slow phases of a shared machine hit both
                     res[w].append(timed_campaign(folder, args.runs, w, seed=rep))
+                for n in (1, 2):
+                    plain[n].append(timed_plain(args.runs, n, seed=rep))
             sim = 30.0 * args.runs
             t1 = statistics.median(r["wall"] for r in res[1])
             t2 = statistics.median(r["wall"] for r in res[2])
@@ -139,7 +174,12 @@ def main(argv=None) -> int:
                 walls = ", ".join(f"{r['wall']:.1f}" for r in res[w])
                 print(f"  {w} worker{'s' if w > 1 else ' '}     {t:6.1f} s  ({walls})  {args.runs / t:.2f} runs/s, {sim / t:.0f} simulated s/s"
                       f"; start-up {statistics.median(r['start_up'] for r in res[w]):.1f} s")
-            print(f"  speed-up      {t1 / t2:.2f}x with 2 workers vs 1")
+            pairs = ", ".join(f"{a['wall'] / b['wall']:.2f}" for a, b in zip(res[1], res[2]))
+            print(f"  speed-up      {t1 / t2:.2f}x with 2 workers vs 1 (each interleaved pair: {pairs})")
+            p1, p2 = statistics.median(plain[1]), statistics.median(plain[2])
+            ppairs = ", ".join(f"{a / b:.2f}" for a, b in zip(plain[1], plain[2]))
+            print(f"  the machine   {p1 / p2:.2f}x: the same runs without Dask, sandbox or results.csv, in 2 processes "
+                  f"({p2:.1f} s) vs 1 ({p1:.1f} s), same moments (pairs: {ppairs}); the ceiling of any 2-worker speed-up")
             if not args.skip_loop:
                 ms = [r["plant.m"] for r in res[1][0]["rows"]]
                 t = time.perf_counter()

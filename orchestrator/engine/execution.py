@@ -287,6 +287,6 @@ class Execution:
         for inst in insts.values():
             if inst.warnings or inst.warn_calls:
                 last = next((m for m in reversed(inst.log) if m.startswith("[WARNING]")), "(no message)")
-                self._warn(f"component '{inst.name}': {inst.warn_calls} FMI call(s) returned fmi2Warning, "
+                self._warn(f"component '{inst.name}': {inst.warn_calls} FMI call(s) returned fmi{inst.fmi_version}Warning, "
                            f"{inst.warnings} warning message(s) logged; last: {last}")
             inst.terminate_and_free(terminate=not fmu_failed)

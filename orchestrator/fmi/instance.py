@@ -73,6 +73,7 @@ class Instance:
     """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
 
     LOG_KEEP = 20
+    fmi_version = 2  # in messages: fmi2Warning, fmi3Warning
 
     # categories asked for with fmi2SetDebugLogging when the FMU declares them (problems, not chatter)
     PROBLEM_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")

@@ -201,6 +201,22 @@ def test_a_failing_fmi3_do_step_fails_the_run_with_the_fmus_message_and_keeps_th
     assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015]
 
 
+def test_the_warning_summary_of_an_fmi3_component_names_fmi3warning(scenario, monkeypatch):
+    from uavcosim.fmi import instance3
+
+    init = instance3.Instance3.__init__
+
+    def warns(self, cm, logging_on=True):  # every fmi3DoStep answers fmi3Warning (1) after doing the step
+        init(self, cm, logging_on)
+        real = self.bare_do_step
+        self.bare_do_step = lambda *args: real(*args) or 1
+
+    monkeypatch.setattr(instance3.Instance3, "__init__", warns)
+    r = run(src_p3(scenario, ["src.y -> p3.f64_in"]))
+    assert r.status == "complete"
+    assert any(w.startswith("component 'p3': 10 FMI call(s) returned fmi3Warning") for w in r.warnings), r.warnings
+
+
 def test_terminate_simulation_ends_the_run_as_terminated_with_exit_0(scenario, tmp_path, capsys):
     path = torque(scenario, "Terminate3", "term", "T = 0.02")
     out = tmp_path / "out"

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import logging
 import os
+import socket
 import threading
+from urllib.parse import urlsplit
 
 from ..errors import InputError
 
@@ -35,6 +37,18 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
+def _probe(address: str) -> None:
+    """A TCP scheduler address nobody answers fails now: Dask's client retries a refused or
+    unresolvable address until its whole timeout (20 s) before it says so."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls") or not parts.hostname or not parts.port:
+        return  # another transport (inproc, ucx, ws): left to Dask
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=5).close()
+    except OSError as exc:
+        raise InputError(f"--scheduler {address}: cannot connect: {exc}") from None
+
+
 def connect(workers: int | None, scheduler: str | None):
     """(client, cluster or None): an existing cluster, or an embedded one whose workers have their
     sandboxes started."""
@@ -44,6 +58,7 @@ def connect(workers: int | None, scheduler: str | None):
     from .worker import start_sandboxes
 
     if scheduler:
+        _probe(scheduler)
         try:
             return Client(scheduler, timeout="20s"), None
         except (OSError, TimeoutError) as exc:

@@ -1,6 +1,7 @@
-"""The embedded cluster (campaign/cluster.py): its workers run with Dask's frequent background work
-turned down, each has its sandbox started before the first task, and closing it stops them; it
-starts in the background while the points are validated, and a failure there reaches the caller."""
+"""The cluster a campaign runs on (campaign/cluster.py). The embedded one: its workers run with
+Dask's frequent background work turned down, each has its sandbox started before the first task,
+and closing it stops them; it starts in the background while the points are validated, and a
+failure there reaches the caller. A scheduler address nobody answers fails at once."""
 from __future__ import annotations
 
 import os
@@ -69,3 +70,10 @@ def test_a_failure_to_start_reaches_the_caller_and_discard_is_quiet(monkeypatch)
     with pytest.raises(InputError, match="--scheduler tcp://127.0.0.1:9: cannot connect"):
         started.get()
     started.discard()  # nothing was started: nothing to close, no error
+
+
+def test_a_scheduler_address_nobody_answers_fails_at_once():
+    t0 = time.monotonic()
+    with pytest.raises(InputError, match=r"--scheduler tcp://127.0.0.1:9: cannot connect: .*refused"):
+        cluster.connect(None, "tcp://127.0.0.1:9")  # the discard port: nothing listens
+    assert time.monotonic() - t0 < 5  # not Dask's 20 s of retries

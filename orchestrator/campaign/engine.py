@@ -128,6 +128,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
               file=stream)
     start_up = 0.0
     if todo:
+        starting = starting or ClusterStart(workers, scheduler)  # the journal changed since it was first read
         start_up = _run_missing(starting, campaign, prepared, todo, done, out_dir, progress, f"{path}", t_start, stream)
     elif starting is not None:
         starting.discard()

@@ -27,6 +27,8 @@ EMBEDDED_CLUSTER_CONFIG = {
     "distributed.admin.tick.interval": "500ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "1s",
+    # worker.dask_setup: each worker starts its sandbox as it starts, before it registers
+    "distributed.worker.preload": ["uavcosim.campaign.worker"],
 }
 
 
@@ -51,11 +53,9 @@ def _probe(address: str) -> None:
 
 def connect(workers: int | None, scheduler: str | None):
     """(client, cluster or None): an existing cluster, or an embedded one whose workers have their
-    sandboxes started."""
+    sandboxes started (:func:`uavcosim.campaign.worker.dask_setup`)."""
     import dask
     from distributed import Client, LocalCluster
-
-    from .worker import start_sandboxes
 
     if scheduler:
         _probe(scheduler)
@@ -67,14 +67,7 @@ def connect(workers: int | None, scheduler: str | None):
     with dask.config.set(EMBEDDED_CLUSTER_CONFIG):  # the nannies pass it on to the worker processes
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
                                silence_logs=logging.ERROR)
-    client = Client(cluster)
-    try:
-        client.run(start_sandboxes, 1)  # one thread per worker: one sandbox each, importing while we validate
-    except BaseException:
-        client.close()
-        cluster.close()
-        raise
-    return client, cluster
+    return Client(cluster), cluster
 
 
 class ClusterStart:

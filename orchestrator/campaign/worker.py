@@ -31,13 +31,19 @@ def _new_sandbox():
 
 def start_sandboxes(n: int) -> int:
     """Have ``n`` idle sandboxes with their child started (it imports in the background while the
-    campaign still prepares); run on each worker by ``client.run``. Returns how many are idle."""
+    campaign still prepares). Returns how many are idle."""
     with _idle_lock:
         while len(_idle) < n:
             _idle.append(_new_sandbox())
         for sb in _idle:
             sb.start()
         return len(_idle)
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook (the embedded cluster's config names this module): start a sandbox per
+    worker thread while the worker starts, so that its imports overlap the rest of the start-up."""
+    start_sandboxes(worker.state.nthreads)
 
 
 def stop_sandboxes() -> None:

@@ -25,12 +25,14 @@ def run(args) -> int:
     from .campaign.engine import run_campaign
     from .campaign.summary import summary
     from .cmd_build import cli_builder
+    from .interrupts import immediate
 
     if args.workers is not None and args.scheduler:
         print("uavcosim campaign: warning: --workers is ignored with --scheduler (the cluster has its own workers)", file=sys.stderr)
-    result = run_campaign(args.campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                          fmu_dir=args.fmu_dir, show_progress=not args.quiet, make_plots=not args.no_plots,
-                          builder=cli_builder)
+    with immediate("while the campaign ran"):  # the runs are in the workers' sandboxes, not here
+        result = run_campaign(args.campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
+                              fmu_dir=args.fmu_dir, show_progress=not args.quiet, make_plots=not args.no_plots,
+                              builder=cli_builder)
     if not args.quiet:
         print(summary(result))
     return 0

@@ -35,13 +35,14 @@ class Interrupted(UavcosimError):
 
 class _Stop:
     """The flag the loop checks: ``signum`` of the first signal (0: none); ``immediate``: raise in
-    the handler (no FMU in use)."""
+    the handler (no FMU in use), saying ``where`` it came."""
 
-    __slots__ = ("signum", "immediate")
+    __slots__ = ("signum", "immediate", "where")
 
     def __init__(self):
         self.signum = 0
         self.immediate = True
+        self.where = "during start-up"
 
 
 STOP = _Stop()
@@ -52,7 +53,7 @@ def _handler(signum, frame) -> None:
         STOP.signum = signum
     signal.signal(signum, signal.SIG_DFL)  # a second one ends the process (even inside a hanging FMU)
     if STOP.immediate:
-        raise Interrupted(signum, "during start-up")
+        raise Interrupted(signum, STOP.where)
 
 
 @contextmanager
@@ -65,12 +66,24 @@ def handled() -> Iterator[_Stop]:
             previous[s] = signal.signal(s, _handler)
     except ValueError:  # not the main thread
         pass
-    STOP.signum, STOP.immediate = 0, True
+    STOP.signum, STOP.immediate, STOP.where = 0, True, "during start-up"
     try:
         yield STOP
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+@contextmanager
+def immediate(where: str) -> Iterator[None]:
+    """Within: a signal raises at once, saying ``where`` (a command with no FMU in this process,
+    e.g. a campaign's client, is not 'during start-up' once its runs go)."""
+    before = STOP.immediate, STOP.where
+    STOP.immediate, STOP.where = True, where
+    try:
+        yield
+    finally:
+        STOP.immediate, STOP.where = before
 
 
 @contextmanager

@@ -22,6 +22,15 @@ def test_in_start_up_a_signal_raises_at_once_with_its_exit_code(sig, code):
     assert signal.getsignal(sig) is before
 
 
+def test_a_command_without_fmus_in_this_process_says_where_the_signal_came():
+    with pytest.raises(Interrupted, match="^interrupted by SIGINT while the campaign ran$"), interrupts.handled():
+        with interrupts.immediate("while the campaign ran"):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):
+                pass
+    assert interrupts.STOP.where == "during start-up"  # restored (by immediate, then reset by handled)
+
+
 def test_while_fmus_are_in_use_a_signal_only_sets_the_flag_until_a_boundary():
     with interrupts.handled() as stop:
         with interrupts.deferred():

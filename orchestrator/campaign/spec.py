@@ -182,10 +182,7 @@ def _fixed(doc: dict, err) -> tuple[dict[str, Any], dict]:
                 err(k, f"expected a number > 0 (s), got {v!r}")
             else:
                 fixed[f"simulation.{k}"] = float(v)
-    set_tab = doc.get("set", {})
-    if not isinstance(set_tab, dict):
-        err("set", f"expected a table of key = value, got {set_tab!r}")
-        set_tab = {}
+    set_tab = _table(doc, "set", "a table of key = value", err)
     for k, v in set_tab.items():
         if not _scalar_ok(v):
             err(f"set.{k}", f"expected a number, boolean or string, got {v!r}")
@@ -193,12 +190,18 @@ def _fixed(doc: dict, err) -> tuple[dict[str, Any], dict]:
     return fixed, set_tab
 
 
+def _table(doc: dict, name: str, expected: str, err) -> dict:
+    """The campaign file's table ``name`` ({} if absent); anything else is an error naming it."""
+    tab = doc.get(name, {})
+    if not isinstance(tab, dict):
+        err(name, f"expected {expected}, got {tab!r}")
+        return {}
+    return tab
+
+
 def _grid(doc: dict, err) -> dict[str, list]:
     grid: dict[str, list] = {}
-    grid_tab = doc.get("grid", {})
-    if not isinstance(grid_tab, dict):
-        err("grid", f"expected a table of key = [values], got {grid_tab!r}")
-        grid_tab = {}
+    grid_tab = _table(doc, "grid", "a table of key = [values]", err)
     for k, v in grid_tab.items():
         if not (isinstance(v, list) and v and all(_scalar_ok(x) for x in v)):
             err(f"grid.\"{k}\"", f"expected a non-empty list of numbers, booleans or strings, got {v!r}")
@@ -212,10 +215,7 @@ def _grid(doc: dict, err) -> dict[str, list]:
 def _random(doc: dict, err) -> tuple[dict[str, tuple[str, list]], int, int]:
     """(key -> (distribution, arguments), samples, seed) of the [random] table."""
     random: dict[str, tuple[str, list]] = {}
-    rnd = doc.get("random", {})
-    if not isinstance(rnd, dict):
-        err("random", f"expected a table, got {rnd!r}")
-        rnd = {}
+    rnd = _table(doc, "random", "a table", err)
     if not rnd:
         return random, 0, 0
     samples, seed = rnd.get("samples"), rnd.get("seed", 0)
@@ -259,10 +259,7 @@ def _distribution(key: str, v: Any, err) -> tuple[str, list] | None:
 
 def _link(doc: dict, swept: list[str], fixed: dict[str, Any], err) -> dict[str, str]:
     link: dict[str, str] = {}
-    link_tab = doc.get("link", {})
-    if not isinstance(link_tab, dict):
-        err("link", f"expected a table of key = \"swept key\", got {link_tab!r}")
-        link_tab = {}
+    link_tab = _table(doc, "link", 'a table of key = "swept key"', err)
     for k, v in link_tab.items():
         if not isinstance(v, str) or v not in swept:
             err(f"link.\"{k}\"", f"expected the name of a swept key{suggest(str(v), swept)}; swept: {', '.join(swept) or '(none)'}")

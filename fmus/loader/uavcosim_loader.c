@@ -141,6 +141,30 @@ static int find_python(void) {
     return -1;
 }
 
+/* pythonfmu 0.7's library releases its interpreter state twice at exit: its C++ static
+ * shared_ptr is destroyed by the exit handlers (registered when the library loaded), then its ELF
+ * destructor (run later, by _dl_fini) resets that destroyed shared_ptr again, decrementing a count
+ * in freed memory. Mostly harmless, now and then a heap corruption ("corrupted double-linked
+ * list") at the exit of any process that instantiated the FMU. An exit handler registered after
+ * the library loaded runs before its static destructors: it releases the state once, through the
+ * library's own finalizePythonInterpreter, and both later resets find it empty. This binary is
+ * pinned (RTLD_NODELETE) so that a host unloading it cannot run that handler early: in a host
+ * without Python the release finalizes the interpreter, which cannot be initialized again. */
+static void (*g_wrapper_finalize)(void) = NULL;
+
+static void finalize_wrapper(void) {
+    if (g_wrapper_finalize != NULL) g_wrapper_finalize();
+}
+
+static void order_wrapper_exit(void *lib) {
+    Dl_info self;
+    g_wrapper_finalize = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+    if (g_wrapper_finalize == NULL) return; /* another pythonfmu: nothing to order */
+    if (dladdr((void *)&order_wrapper_exit, &self) == 0 || self.dli_fname == NULL ||
+        dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) == NULL || atexit(finalize_wrapper) != 0)
+        g_wrapper_finalize = NULL; /* not pinned: leave pythonfmu's own order */
+}
+
 static int load_wrapper(void) {
     Dl_info info;
     char path[4096];
@@ -164,6 +188,7 @@ static int load_wrapper(void) {
     }
     FMI_FUNCTIONS(RESOLVE)
 #undef RESOLVE
+    order_wrapper_exit(lib);
     return 0; /* never unloaded: the interpreter may hold references into it until exit */
 }
 

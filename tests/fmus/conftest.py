@@ -8,11 +8,14 @@ free when nothing changed; identifier -> path.
 
 ``modified_pd_fmu``: a modified build of PositionPD (``uavcosim_test_modified_pd.py``).
 
+``c_host``: tests/fmus/c_host/fmi_host.c compiled (a host in C that links no Python).
+
 ``load_fmu``: instantiate an FMU through fmpy with a logger that records every message.
 """
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -57,6 +60,19 @@ def modified_pd_fmu(tmp_path_factory) -> Path:
 
     (result,) = build_components(MODIFIED_PD, tmp_path_factory.mktemp("modified_pd"))
     return result.path
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> Path:
+    from uavcosim_fmus import native
+
+    exe = tmp_path_factory.mktemp("c_host") / "fmi_host"
+    proc = subprocess.run([native.compiler(), "-O1", "-Wall", f"-I{native.fmi_include_dir()}",
+                           str(HERE / "c_host" / "fmi_host.c"), "-o", str(exe), "-ldl"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    needed = subprocess.run(["readelf", "-d", str(exe)], capture_output=True, text=True).stdout
+    assert "NEEDED" in needed and "python" not in needed.lower()
+    return exe
 
 
 @pytest.fixture

@@ -10,13 +10,11 @@ import zipfile
 from pathlib import Path
 
 import fmpy
-import pytest
 
 from uavcosim_fmus import build
 from _fmi import EXCITING_INPUTS as INPUTS
 from _fmi import free, instantiate, model_description
 
-HOST_SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi_host.c"
 SYSTEM_LIBPYTHON = f"libpython3.{sys.version_info.minor}.so.1.0"  # Debian's package libpython3.11 (installed here)
 STEPS = 1000
 H = 0.005
@@ -27,19 +25,6 @@ def _clean_env(**extra) -> dict:
            if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "UAVCOSIM_PYTHON_LIBRARY")}
     env.update(extra)
     return env
-
-
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory) -> Path:
-    from uavcosim_fmus import native
-
-    exe = tmp_path_factory.mktemp("c_host") / "fmi_host"
-    proc = subprocess.run([native.compiler(), "-O1", "-Wall", f"-I{native.fmi_include_dir()}", str(HOST_SOURCE),
-                           "-o", str(exe), "-ldl"], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    needed = subprocess.run(["readelf", "-d", str(exe)], capture_output=True, text=True).stdout
-    assert "NEEDED" in needed and "python" not in needed.lower()
-    return exe
 
 
 def _run_host(c_host, fmu: Path, inputs: dict, env=None, steps=STEPS):

@@ -13,17 +13,56 @@ So ``info`` and ``check`` never disagree about whether an FMU is readable.
 """
 from __future__ import annotations
 
+import time
 import zipfile
+from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import InputError
 
 
+# Parsed model descriptions by file identity: a campaign checks every point against the same FMUs,
+# and a sandbox runs hundreds of points; reading one is ~6 ms (three ZIP opens and the XML), 25 ms
+# of a point's 30 ms check with four FMUs. A replaced file has a new inode, a rewritten one a new
+# size or time; a file changed within the last RACY_S is read again (file times are coarse: two
+# writes of the same size a few ms apart can share one; git treats its index the same way).
+_CACHE: OrderedDict[tuple, object] = OrderedDict()
+CACHE_SIZE = 64
+RACY_S = 2.0
+
+
+def _identity(path: Path) -> tuple | None:
+    """(path, device, inode, size, mtime) of the FMU file or of an extracted FMU's XML; None if
+    absent or changed too recently to tell two versions apart."""
+    try:
+        st = (path / "modelDescription.xml" if path.is_dir() else path).stat()
+    except OSError:
+        return None
+    if time.time_ns() - st.st_mtime_ns < RACY_S * 1e9:
+        return None
+    return (str(path.resolve()), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+
+
 def read_model_description(path: Path | str):
-    """fmpy's ``ModelDescription`` of an FMU, or InputError saying what is wrong with it."""
+    """fmpy's ``ModelDescription`` of an FMU, or InputError saying what is wrong with it.
+
+    Read once per file version and shared by every caller: treat it as read-only."""
+    path = Path(path)
+    key = _identity(path)
+    if key is not None and key in _CACHE:
+        _CACHE.move_to_end(key)
+        return _CACHE[key]
+    md = _read(path)
+    if key is not None:
+        _CACHE[key] = md
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return md
+
+
+def _read(path: Path):
     from fmpy import read_model_description as fmpy_read
 
-    path = Path(path)
     if path.is_dir():
         if not (path / "modelDescription.xml").is_file():
             raise InputError(f"{path}: not an FMU: the directory has no modelDescription.xml")

@@ -20,7 +20,6 @@ from pathlib import Path
 
 from ..errors import InputError
 
-
 # Parsed model descriptions by file identity: a campaign checks every point against the same FMUs,
 # and a sandbox runs hundreds of points; reading one is ~6 ms (three ZIP opens and the XML), 25 ms
 # of a point's 30 ms check with four FMUs. A replaced file has a new inode, a rewritten one a new

@@ -18,8 +18,9 @@ interval between two finished rows (journal files' times: scheduling, shipping, 
 journal, everything but the fixed start-up) against the run's own time.
 
 Memory: a campaign of --memory-runs runs with 2 workers and the sandbox never replaced (unless
---sandbox-max-runs; UAVCOSIM_SANDBOX_MAX_RUNS), the RSS of each worker process and of its sandbox
-child sampled once a second against the number of finished runs.
+--sandbox-max-runs; UAVCOSIM_SANDBOX_MAX_RUNS), the RSS of the campaign process (the client, the
+scheduler and the workers' threads) and of each worker's sandbox child, sampled once a second
+against the number of finished runs.
 """
 from __future__ import annotations
 
@@ -117,7 +118,7 @@ def children(pid: int) -> list[int]:
 
 
 def memory_run(folder: Path, runs: int, max_runs: int) -> list[tuple[int, dict[int, tuple[int, int]]]]:
-    """[(finished runs, {worker pid: (RSS of the worker, RSS of its sandbox) in kB})] once a second."""
+    """[(finished runs, {sandbox pid: (RSS of the campaign process, RSS of the sandbox) in kB})] once a second."""
     out = folder / f"out_memory_{max_runs}"
     cmd = [sys.executable, "-m", "uavcosim.cli", "campaign", str(campaign_file(folder, runs, 99)), "--out", str(out),
            "--workers", "2", "--no-plots", "--quiet"]
@@ -126,14 +127,10 @@ def memory_run(folder: Path, runs: int, max_runs: int) -> list[tuple[int, dict[i
     while proc.poll() is None:
         time.sleep(1.0)
         done = len(list((out / "journal").glob("*.json"))) if (out / "journal").is_dir() else 0
-        per_worker = {}
-        # the client's children: Dask's worker processes (spawned; a helper process may be among them)
-        for w in children(proc.pid):
-            sandboxes = [c for c in children(w) if "uavcosim.campaign.sandbox" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
-            if sandboxes:
-                per_worker[w] = (rss_kb(w), sum(rss_kb(s) for s in sandboxes))
-        if per_worker:
-            samples.append((done, per_worker))
+        # the workers are threads of the campaign process; their sandboxes are its children
+        sandboxes = [c for c in children(proc.pid) if "uavcosim.campaign.sandbox" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
+        if sandboxes:
+            samples.append((done, {s: (rss_kb(proc.pid), rss_kb(s)) for s in sandboxes}))
     if proc.returncode != 0:
         raise SystemExit("the memory campaign failed")
     return samples
@@ -201,7 +198,7 @@ def main(argv=None) -> int:
             samples = memory_run(folder, args.memory_runs, args.sandbox_max_runs)
             pids = sorted({p for _, s in samples for p in s})
             print(f"memory          {args.memory_runs} runs, 2 workers, sandbox replaced every {args.sandbox_max_runs or 'never'} runs: "
-                  "RSS per worker (worker process + its sandbox)")
+                  "RSS of the campaign process + a worker's sandbox")
             marks = [s for s in samples if s[0] > 0]
             for pid in pids:
                 series = [(d, s[pid]) for d, s in marks if pid in s]
@@ -210,7 +207,7 @@ def main(argv=None) -> int:
                 cells = [f"{w / 1024:.0f} + {b / 1024:.0f} MB after {d} runs" for d, (w, b) in
                          (series[0], series[len(series) // 4], series[len(series) // 2], series[-1])]
                 peak = max(w + b for _, (w, b) in series)
-                print(f"  worker {pid}: " + ", ".join(cells) + f" (max {peak / 1024:.0f} MB)")
+                print(f"  sandbox {pid}: " + ", ".join(cells) + f" (max {peak / 1024:.0f} MB)")
     print(f"                load average {os.getloadavg()[0]:.1f} at the end")
     return 0
 

@@ -13,7 +13,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("campaign", help="campaign file (.toml): scenarios and the design (grid, random samples)")
     p.add_argument("--out", metavar="DIR", help="output directory (default: results/campaigns/<name>/)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: one per core; 1: a single worker inside this process)")
+                   help="local workers, each running its points in its own process (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of a local one")
     p.add_argument("--resume", action="store_true", help="finish an interrupted campaign in DIR: run only the points that have no row")
     p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are built and found (default: $UAVCOSIM_FMU_DIR or build/fmus)")

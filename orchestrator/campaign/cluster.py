@@ -1,10 +1,16 @@
 """The Dask cluster a campaign runs on: an existing one (``--scheduler``) or an embedded one,
 started in the background while the client validates the points.
 
-Why in the background: starting the embedded cluster (worker processes importing Dask and
-uavcosim) and each worker's sandbox child (a Python importing numpy and fmpy) takes about as long
-as validating the points; one after the other they were a fixed second or more of every campaign
-(benchmarks/bench_campaign.py), which on a 32-run campaign with 2 workers is several per cent.
+The embedded cluster's workers are threads of the campaign process, one per core, each running
+its points in its own sandbox process (:mod:`.sandbox`): the runs, and so the parallelism, are in
+the sandboxes; a worker only relays a point to its sandbox and the reply back (1 % of a core).
+Worker processes in between (Dask's default) added nothing but start-up: a 2-worker campaign's
+first row came 0.3 s later with them (two interpreters importing Dask) and every reply was
+pickled twice (benchmarks/bench_campaign.py; docs/campaigns.md, Speed).
+
+Why in the background: starting the cluster and the sandboxes (each a Python importing numpy,
+fmpy and the run path) takes about as long as validating the points; one after the other they
+were a fixed second or more of every campaign, several per cent of a 32-run campaign.
 """
 from __future__ import annotations
 
@@ -20,15 +26,14 @@ from ..errors import InputError
 # them often (a 100 Hz stack profiler per worker, a 50 Hz event-loop watchdog, a 10 Hz memory
 # monitor), which on 2 cores cost each run about 17 % more CPU (benchmarks/bench_campaign.py).
 # A campaign's tasks are long, CPU-bound and run in the sandbox child, where the profiler sees
-# nothing anyway. An existing cluster (--scheduler) keeps its own configuration.
+# nothing anyway. Dask reads these when a worker or scheduler starts. An existing cluster
+# (--scheduler) keeps its own configuration.
 EMBEDDED_CLUSTER_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,  # a worker that dies is a crashed row, never a silent re-run
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "500ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "1s",
-    # worker.dask_setup: each worker starts its sandbox as it starts, before it registers
-    "distributed.worker.preload": ["uavcosim.campaign.worker"],
 }
 
 
@@ -52,8 +57,8 @@ def _probe(address: str) -> None:
 
 
 def connect(workers: int | None, scheduler: str | None):
-    """(client, cluster or None): an existing cluster, or an embedded one whose workers have their
-    sandboxes started (:func:`uavcosim.campaign.worker.dask_setup`)."""
+    """(client, cluster or None): an existing cluster, or an embedded one of ``workers`` threads
+    (default: one per core); :class:`ClusterStart` also starts their sandboxes."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -64,17 +69,32 @@ def connect(workers: int | None, scheduler: str | None):
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     n = workers or default_workers()
-    with dask.config.set(EMBEDDED_CLUSTER_CONFIG):  # the nannies pass it on to the worker processes
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=n > 1, dashboard_address=None,
+    with dask.config.set(EMBEDDED_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=None,
                                silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
 class ClusterStart:
-    """:func:`connect` in a thread: :meth:`get` waits for it (and raises what it raised);
-    :meth:`discard` closes what it started when the campaign ends before using it."""
+    """:func:`connect` in a thread, and for an embedded cluster a sandbox per worker: :meth:`get`
+    waits for it (and raises what it raised); :meth:`close` closes whatever it started, used or not."""
 
     def __init__(self, workers: int | None, scheduler: str | None):
+        self._embedded = scheduler is None
+        if self._embedded:
+            from distributed.gc import enable_gc_diagnosis
+
+            from .worker import start_sandboxes
+
+            # from this thread, which outlives the campaign's tasks: a child dies with the thread
+            # that started it (PR_SET_PDEATHSIG), and the start-up thread ends at once
+            start_sandboxes(workers or default_workers())
+            # Dask's scheduler and workers hook a callback into the garbage collector as they start.
+            # Hooked from the start-up thread while this one is inside a full collection, it sees
+            # the collection's end without its start and raises there; inside ast.parse (building
+            # the FMUs) that came out as "SystemError: AST constructor recursion depth mismatch".
+            # Hooked here first, their hooks only count users.
+            enable_gc_diagnosis()
         self._result = None
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._start, args=(workers, scheduler), name="uavcosim-cluster-start",
@@ -94,23 +114,20 @@ class ClusterStart:
             raise self._error
         return self._result
 
-    def discard(self) -> None:
+    def close(self) -> None:
+        """Close the client, an embedded cluster and its workers' sandboxes (in this process)."""
         self._thread.join()
         if self._result is not None:
             client, cluster = self._result
             self._result = None
-            close(client, cluster)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        if self._embedded:
+            from distributed.gc import disable_gc_diagnosis
 
+            from .worker import stop_sandboxes
 
-def close(client, cluster) -> None:
-    """Close the client, and an embedded cluster with the sandboxes of its workers."""
-    from .worker import stop_sandboxes
-
-    if cluster is not None:
-        try:
-            client.run(stop_sandboxes)  # a worker in this process (workers = 1) would keep them
-        except Exception:  # noqa: BLE001 - a broken cluster: its workers' sandboxes die with them
-            pass
-    client.close()
-    if cluster is not None:
-        cluster.close()
+            self._embedded = False  # once
+            stop_sandboxes()
+            disable_gc_diagnosis()

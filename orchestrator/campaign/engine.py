@@ -1,9 +1,9 @@
 """Running a campaign on Dask distributed: the client side.
 
 Dask does the scheduling; this module only prepares the points, submits one task per missing
-point, journals each row as it arrives and builds the tables. ``workers=1`` runs one worker
-thread inside this process (the sandbox child still isolates the FMUs); more workers are
-processes of an embedded LocalCluster; ``scheduler`` uses an existing cluster instead.
+point, journals each row as it arrives and builds the tables. The embedded cluster's workers
+are threads of this process, each running its points in its own sandbox process
+(:mod:`.cluster`); ``scheduler`` uses an existing cluster instead.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from typing import Any
 
 from ..errors import InputError, RunError, UavcosimError
 from . import table
-from .cluster import ClusterStart, close
+from .cluster import ClusterStart
 from .prepare import Prepared, prepare
 from .progress import CampaignProgress
 from .spec import Campaign, Point, load_campaign
@@ -117,7 +117,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
         _check_state(out_dir, fingerprint, campaign, len(prepared.points), resume)
     except BaseException:
         if starting is not None:
-            starting.discard()
+            starting.close()
         raise
     done = table.read_journal(out_dir)
     todo = [p for p in prepared.points if p.run_id not in done]
@@ -131,7 +131,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
         starting = starting or ClusterStart(workers, scheduler)  # the journal changed since it was first read
         start_up = _run_missing(starting, campaign, prepared, todo, done, out_dir, progress, f"{path}", t_start, stream)
     elif starting is not None:
-        starting.discard()
+        starting.close()
     progress.close()
     rows = [done[p.run_id] for p in prepared.points]
     tables = table.write_tables(out_dir, rows, campaign.swept)
@@ -149,9 +149,8 @@ def _run_missing(starting: ClusterStart, campaign: Campaign, prepared: Prepared,
     start-up time (until the first task could run). Whatever ends it, the tables keep what is done."""
     from distributed import as_completed
 
-    client = cluster = None
     try:
-        client, cluster = starting.get()
+        client, _ = starting.get()
         blobs = client.scatter(prepared.blobs, hash=True)
         start_up = time.perf_counter() - t_start
         session = uuid.uuid4().hex[:8]
@@ -189,5 +188,4 @@ def _run_missing(starting: ClusterStart, campaign: Campaign, prepared: Prepared,
         # the cluster itself failed (a lost scheduler, a broken connection): say so, keep what is done
         raise RunError(f"the Dask cluster failed: {type(exc).__name__}: {exc}\n{rest}") from exc
     finally:
-        if client is not None:
-            close(client, cluster)
+        starting.close()

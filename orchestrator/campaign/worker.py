@@ -17,8 +17,9 @@ from typing import Any
 from .prepare import Shipment, default_cache, materialise
 from .table import flatten
 
-# The sandboxes of this worker process not running a point now: a task takes one (or starts one,
-# so a worker with several threads has one per busy thread) and gives it back when done.
+# The sandboxes of this process not running a point now: a task takes one (or starts one, so each
+# busy worker thread has its own) and gives it back when done. The embedded cluster's workers are
+# threads of the campaign process and share this pool; a worker process of another cluster has its own.
 _idle: list = []
 _idle_lock = threading.Lock()
 
@@ -38,12 +39,6 @@ def start_sandboxes(n: int) -> int:
         for sb in _idle:
             sb.start()
         return len(_idle)
-
-
-def dask_setup(worker) -> None:
-    """Dask's preload hook (the embedded cluster's config names this module): start a sandbox per
-    worker thread while the worker starts, so that its imports overlap the rest of the start-up."""
-    start_sandboxes(worker.state.nthreads)
 
 
 def stop_sandboxes() -> None:

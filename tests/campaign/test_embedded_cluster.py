@@ -5,6 +5,7 @@ failure there reaches the caller. A scheduler address nobody answers fails at on
 from __future__ import annotations
 
 import os
+import threading
 import time
 
 import pytest
@@ -21,47 +22,63 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _config_and_sandboxes():
-    import dask
-
+def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed():
+    """Its workers are threads of this process (the runs are in the sandboxes): one sandbox process
+    each, started with the cluster; Dask's frequent background work is turned down; closing the
+    cluster stops the sandboxes."""
     from uavcosim.campaign import worker
 
-    keys = ("distributed.worker.profile.enabled", "distributed.admin.tick.interval", "distributed.scheduler.allowed-failures")
-    return {k: dask.config.get(k) for k in keys}, [sb.proc.pid for sb in worker._idle if sb.proc is not None]
-
-
-def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed():
     started = cluster.ClusterStart(2, None)
     client, local = started.get()
     try:
-        per_worker = client.run(_config_and_sandboxes)
+        workers = list(local.workers.values())
+        pids = [sb.proc.pid for sb in worker._idle if sb.proc is not None]
+        seen = {
+            "in this process": all(w.__class__.__name__ == "Worker" for w in workers),
+            "profiler": any("profile" in w.periodic_callbacks for w in workers),
+            "tick (s)": {w._tick_interval for w in [*workers, local.scheduler]},
+            "allowed-failures": local.scheduler.allowed_failures,
+        }
     finally:
-        cluster.close(client, local)
-    assert len(per_worker) == 2 and len({os.getpid(), *(pid for _, (_, pids) in per_worker.items() for pid in pids)}) == 3
-    for config, pids in per_worker.values():
-        assert config == {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "500ms",
-                          "distributed.scheduler.allowed-failures": 0}
-        assert len(pids) == 1  # one thread per worker: one sandbox, started before any task
+        started.close()
+    assert len(workers) == 2 and len(set(pids)) == 2 and os.getpid() not in pids
+    assert seen == {"in this process": True, "profiler": False, "tick (s)": {0.5}, "allowed-failures": 0}
+    assert worker._idle == []
     deadline = time.monotonic() + 10
-    pids = [pid for _, ps in per_worker.values() for pid in ps]
     while any(_alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(_alive(p) for p in pids), "the sandboxes outlived their cluster"
 
 
-def test_one_worker_runs_in_this_process_and_closing_stops_its_sandbox():
+def test_the_sandboxes_started_with_the_cluster_are_the_ones_that_run_the_points(tmp_path):
+    """Started from the campaign's own thread (a child dies with the thread that started it, and the
+    start-up thread ends at once): the first tasks find them alive and use them."""
     from uavcosim.campaign import worker
 
-    client, local = cluster.ClusterStart(1, None).get()
+    started = cluster.ClusterStart(2, None)
+    client, local = started.get()
     try:
-        ((_, pids),) = client.run(_config_and_sandboxes).values()
+        time.sleep(0.5)  # the start-up thread has long ended
+        ready = sorted(sb.proc.pid for sb in worker._idle)
+        assert all(_alive(p) for p in ready)
+        used = client.gather(client.map(_sandbox_pid, range(2), pure=False, workers=list(local.workers)))
     finally:
-        cluster.close(client, local)
-    assert len(pids) == 1
-    assert worker._idle == [] and not _alive(pids[0])  # closed and reaped, not left to the next campaign
+        started.close()
+    assert set(used) <= set(ready) and used
 
 
-def test_a_failure_to_start_reaches_the_caller_and_discard_is_quiet(monkeypatch):
+def _sandbox_pid(_):
+    from uavcosim.campaign import worker
+
+    sb = worker._take_sandbox()
+    try:
+        time.sleep(0.3)  # both workers busy at once: each takes its own
+        return sb.proc.pid if sb.proc is not None else None
+    finally:
+        worker._give_back(sb)
+
+
+def test_a_failure_to_start_reaches_the_caller_and_close_is_quiet(monkeypatch):
     def refuse(workers, scheduler):
         raise InputError(f"--scheduler {scheduler}: cannot connect: refused")
 
@@ -69,7 +86,44 @@ def test_a_failure_to_start_reaches_the_caller_and_discard_is_quiet(monkeypatch)
     started = cluster.ClusterStart(None, "tcp://127.0.0.1:9")
     with pytest.raises(InputError, match="--scheduler tcp://127.0.0.1:9: cannot connect"):
         started.get()
-    started.discard()  # nothing was started: nothing to close, no error
+    started.close()  # nothing was started: nothing to close, no error
+
+
+def test_an_embedded_cluster_that_fails_to_start_leaves_no_sandbox_behind(monkeypatch):
+    from uavcosim.campaign import worker
+
+    def fail(workers, scheduler):
+        raise OSError("no ports left")
+
+    monkeypatch.setattr(cluster, "connect", fail)
+    started = cluster.ClusterStart(2, None)
+    pids = [sb.proc.pid for sb in worker._idle]
+    with pytest.raises(OSError, match="no ports left"):
+        started.get()
+    started.close()
+    assert len(pids) == 2 and worker._idle == []
+
+
+def test_dasks_gc_hook_is_in_place_before_the_cluster_starts_in_its_thread(monkeypatch):
+    """Dask's scheduler and workers each hook a callback into the garbage collector as they start;
+    hooked from the start-up thread while the campaign's thread is inside a full collection, it
+    raised in the collector (in ast.parse: "SystemError: AST constructor recursion depth
+    mismatch"). The campaign's thread hooks it first, so theirs only count users."""
+    import gc
+
+    import distributed.gc as dgc
+
+    release = threading.Event()
+    real = cluster.connect
+    monkeypatch.setattr(cluster, "connect", lambda w, s: (release.wait(10), real(w, s))[1])
+    started = cluster.ClusterStart(1, None)
+    try:
+        hooked_first = dgc._gc_diagnosis._gc_callback in gc.callbacks  # the cluster has not started yet
+    finally:
+        release.set()
+        started.get()
+        started.close()
+    assert hooked_first and dgc._gc_diagnosis._gc_callback not in gc.callbacks
 
 
 def test_a_scheduler_address_nobody_answers_fails_at_once():

@@ -77,10 +77,18 @@ class Sandbox:
                                      stdout=subprocess.PIPE, stderr=self.log, close_fds=True)
         self.runs = 0
 
-    def close(self) -> None:
+    def ask_to_exit(self) -> None:
+        """Close the child's requests: it exits after the one in progress (:meth:`close` waits)."""
         if self.proc is not None:
             try:
                 self.proc.stdin.close()
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        if self.proc is not None:
+            try:
+                self.ask_to_exit()
                 self.proc.wait(timeout=5)
             except (OSError, subprocess.TimeoutExpired):
                 self.proc.kill()

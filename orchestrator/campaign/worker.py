@@ -42,10 +42,14 @@ def start_sandboxes(n: int) -> int:
 
 
 def stop_sandboxes() -> None:
-    """Close this process's idle sandboxes (their children exit)."""
+    """Close this process's idle sandboxes: all are asked to exit, then waited for (each child's
+    exit, an interpreter with numpy and FMUs loaded, takes ~50 ms: they overlap)."""
     with _idle_lock:
-        while _idle:
-            _idle.pop().close()
+        closing, _idle[:] = list(_idle), []
+    for sb in closing:
+        sb.ask_to_exit()
+    for sb in closing:
+        sb.close()
 
 
 def _take_sandbox():

@@ -15,6 +15,7 @@ Bundled files are rewritten in exactly one way: import lines naming ``uavcosim_f
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import re
 from dataclasses import dataclass
@@ -88,6 +89,13 @@ def _imported(tree: ast.AST, package: tuple[str, ...]) -> set[tuple[str, ...]]:
     return found
 
 
+@functools.lru_cache(maxsize=256)
+def _imports_of(source: str, filename: str, package: tuple[str, ...]) -> frozenset[tuple[str, ...]]:
+    """:func:`_imported` of a module's source, parsed once per content: the components share
+    most modules, and every build check (each ``uavcosim run``, each campaign) walks them all."""
+    return frozenset(_imported(ast.parse(source, filename), package))
+
+
 def collect(entry: str, extra_module: Optional[Path] = None) -> Bundle:
     """The bundle of the class in module ``entry`` (``uavcosim_fmus.x.y``, or the name of
     ``extra_module``, a single top-level file that is bundled into the package)."""
@@ -110,7 +118,7 @@ def collect(entry: str, extra_module: Optional[Path] = None) -> Bundle:
         if path in seen:
             continue
         seen.add(path)
-        for parts in _imported(ast.parse(path.read_text(), str(path)), package):
+        for parts in _imports_of(path.read_text(), str(path), package):
             file = _module_file(parts)
             if file is None:
                 continue  # "from pkg import name" where name is not a module

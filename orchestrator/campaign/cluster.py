@@ -14,6 +14,7 @@ were a fixed second or more of every campaign, several per cent of a 32-run camp
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
@@ -115,14 +116,20 @@ class ClusterStart:
         return self._result
 
     def close(self) -> None:
-        """Close the client, an embedded cluster and its workers' sandboxes (in this process)."""
+        """Close the client, an embedded cluster and its workers' sandboxes (in this process);
+        points still running are abandoned (their rows were never journaled: --resume runs them)."""
         self._thread.join()
+        if self._embedded:
+            from .worker import abandon_running
+
+            abandon_running()  # before Dask's close, which waits for the workers' running tasks
         if self._result is not None:
             client, cluster = self._result
             self._result = None
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            with _quiet_close(cluster is not None):
+                client.close()
+                if cluster is not None:
+                    cluster.close()
         if self._embedded:
             from distributed.gc import disable_gc_diagnosis
 
@@ -131,3 +138,17 @@ class ClusterStart:
             self._embedded = False  # once
             stop_sandboxes()
             disable_gc_diagnosis()
+
+
+@contextlib.contextmanager
+def _quiet_close(embedded: bool):
+    """Dask logs the comms it finds closed while an in-process cluster shuts down (a traceback of
+    CommClosedError after a Ctrl-C): noise about our own shutdown, not a problem of the campaign."""
+    log = logging.getLogger("distributed")
+    level = log.level
+    if embedded:
+        log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)

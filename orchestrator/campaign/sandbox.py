@@ -85,6 +85,13 @@ class Sandbox:
             except OSError:
                 pass
 
+    def abandon(self) -> None:
+        """Kill the child from another thread while :meth:`run` waits for it: that run returns a
+        crashed outcome at once (nobody will use it: the campaign is ending)."""
+        proc = self.proc
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+
     def close(self) -> None:
         if self.proc is not None:
             try:

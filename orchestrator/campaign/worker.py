@@ -21,7 +21,9 @@ from .table import flatten
 # busy worker thread has its own) and gives it back when done. The embedded cluster's workers are
 # threads of the campaign process and share this pool; a worker process of another cluster has its own.
 _idle: list = []
+_busy: set = set()  # the sandboxes running a point now
 _idle_lock = threading.Lock()
+_closing = threading.Event()  # this process's campaign is ending: abandon points, start none
 
 
 def _new_sandbox():
@@ -33,12 +35,24 @@ def _new_sandbox():
 def start_sandboxes(n: int) -> int:
     """Have ``n`` idle sandboxes with their child started (it imports in the background while the
     campaign still prepares). Returns how many are idle."""
+    _closing.clear()
     with _idle_lock:
         while len(_idle) < n:
             _idle.append(_new_sandbox())
         for sb in _idle:
             sb.start()
         return len(_idle)
+
+
+def abandon_running() -> None:
+    """The campaign in this process is ending (Ctrl-C, a failure): kill the children of the points
+    in progress and start no more, so that nothing waits for a run nobody will journal. The
+    embedded cluster's workers are threads of this process: Dask's close would wait for them."""
+    _closing.set()
+    with _idle_lock:
+        running = list(_busy)
+    for sb in running:
+        sb.abandon()
 
 
 def stop_sandboxes() -> None:
@@ -54,13 +68,14 @@ def stop_sandboxes() -> None:
 
 def _take_sandbox():
     with _idle_lock:
-        if _idle:
-            return _idle.pop()
-    return _new_sandbox()
+        sb = _idle.pop() if _idle else _new_sandbox()
+        _busy.add(sb)
+        return sb
 
 
 def _give_back(sb) -> None:
     with _idle_lock:
+        _busy.discard(sb)
         _idle.append(sb)
 
 
@@ -76,6 +91,8 @@ def _worker_name() -> str:
 def run_task(point: dict, shipment: Shipment, blobs: dict[str, bytes], timeout: float, keep: bool) -> dict[str, Any]:
     """The Dask task: one point, start to finish, never raising for what the run itself does."""
     t0 = time.perf_counter()
+    if _closing.is_set():
+        return {"status": "failed", "message": "not run: the campaign was ending", "worker": _worker_name()}
     scenario, fmus = materialise(shipment, blobs, default_cache())
     sb = _take_sandbox()
     try:

@@ -104,6 +104,30 @@ def test_sigkill_part_way_then_resume_runs_each_point_once(write_campaign, crash
     assert len(csv_lines) == 11
 
 
+def test_ctrl_c_ends_a_campaign_at_once_though_its_runs_are_long(write_campaign, crashy_scenario, tmp_path):
+    """The embedded workers are threads of the campaign process: closing the cluster would wait for
+    their running points (here 60 s each), so the points in progress are abandoned (no row:
+    --resume runs them)."""
+    import subprocess
+
+    camp = write_campaign(f"""
+        name = "long"
+        scenarios = ["{crashy_scenario}"]
+        [grid]
+        "crashy.sleep_s" = [6.0, 6.1]
+        """)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "uavcosim.cli", "campaign", str(camp), "--out", str(out), "--workers", "2",
+                             "--quiet"], cwd=REPO, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # started, both points running (each takes 60 s)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and time.monotonic() - t0 < 10, err
+    assert "--resume` runs the rest" in err and "Traceback" not in err, err
+    assert not list((out / "journal").glob("*.json"))
+
+
 def test_a_finished_folder_is_not_overwritten_without_resume(write_campaign, crashy_scenario, tmp_path):
     camp = write_campaign(f"""
         scenarios = ["{crashy_scenario}"]

@@ -80,12 +80,15 @@ def _give_back(sb) -> None:
 
 
 def _worker_name() -> str:
+    """The Dask worker's address; ``local-<name>`` for a worker of the embedded cluster (a thread of
+    the campaign process, whose in-process address says nothing to a reader of the table)."""
     try:
         from distributed import get_worker
 
-        return str(get_worker().address)
+        w = get_worker()
     except (ImportError, ValueError):
         return "local"
+    return f"local-{w.name}" if str(w.address).startswith("inproc://") else str(w.address)
 
 
 def run_task(point: dict, shipment: Shipment, blobs: dict[str, bytes], timeout: float, keep: bool) -> dict[str, Any]:

@@ -62,9 +62,11 @@ def test_the_sandboxes_started_with_the_cluster_are_the_ones_that_run_the_points
         ready = sorted(sb.proc.pid for sb in worker._idle)
         assert all(_alive(p) for p in ready)
         used = client.gather(client.map(_sandbox_pid, range(2), pure=False, workers=list(local.workers)))
+        names = {client.submit(worker._worker_name, workers=[a], pure=False).result() for a in local.scheduler.workers}
     finally:
         started.close()
     assert set(used) <= set(ready) and used
+    assert names == {"local-0", "local-1"}  # the rows' worker column: not the in-process address
 
 
 def _sandbox_pid(_):

@@ -22,6 +22,7 @@ import threading
 from urllib.parse import urlsplit
 
 from ..errors import InputError
+from .worker import abandon_running, start_sandboxes, stop_sandboxes
 
 # The embedded cluster's workers and scheduler share the cores with the runs: Dask's defaults wake
 # them often (a 100 Hz stack profiler per worker, a 50 Hz event-loop watchdog, a 10 Hz memory
@@ -85,8 +86,6 @@ class ClusterStart:
         if self._embedded:
             from distributed.gc import enable_gc_diagnosis
 
-            from .worker import start_sandboxes
-
             # from this thread, which outlives the campaign's tasks: a child dies with the thread
             # that started it (PR_SET_PDEATHSIG), and the start-up thread ends at once
             start_sandboxes(workers or default_workers())
@@ -119,35 +118,30 @@ class ClusterStart:
         """Close the client, an embedded cluster and its workers' sandboxes (in this process);
         points still running are abandoned (their rows were never journaled: --resume runs them)."""
         self._thread.join()
-        if self._embedded:
-            from .worker import abandon_running
-
+        embedded, self._embedded = self._embedded, False  # once
+        if embedded:
             abandon_running()  # before Dask's close, which waits for the workers' running tasks
         if self._result is not None:
             client, cluster = self._result
             self._result = None
-            with _quiet_close(cluster is not None):
+            with _quiet_dask_logs() if embedded else contextlib.nullcontext():
                 client.close()
                 if cluster is not None:
                     cluster.close()
-        if self._embedded:
+        if embedded:
             from distributed.gc import disable_gc_diagnosis
 
-            from .worker import stop_sandboxes
-
-            self._embedded = False  # once
             stop_sandboxes()
             disable_gc_diagnosis()
 
 
 @contextlib.contextmanager
-def _quiet_close(embedded: bool):
+def _quiet_dask_logs():
     """Dask logs the comms it finds closed while an in-process cluster shuts down (a traceback of
     CommClosedError after a Ctrl-C): noise about our own shutdown, not a problem of the campaign."""
     log = logging.getLogger("distributed")
     level = log.level
-    if embedded:
-        log.setLevel(logging.CRITICAL)
+    log.setLevel(logging.CRITICAL)
     try:
         yield
     finally:

@@ -32,16 +32,15 @@ def _new_sandbox():
     return Sandbox(default_cache() / "logs")
 
 
-def start_sandboxes(n: int) -> int:
+def start_sandboxes(n: int) -> None:
     """Have ``n`` idle sandboxes with their child started (it imports in the background while the
-    campaign still prepares). Returns how many are idle."""
+    campaign still prepares)."""
     _closing.clear()
     with _idle_lock:
         while len(_idle) < n:
             _idle.append(_new_sandbox())
         for sb in _idle:
             sb.start()
-        return len(_idle)
 
 
 def abandon_running() -> None:

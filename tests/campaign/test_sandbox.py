@@ -1,18 +1,21 @@
 """A run that segfaults or hangs in native code is a row (crashed / timeout); the campaign completes."""
 from __future__ import annotations
 
+import pytest
+
 from uavcosim.campaign.engine import run_campaign
 
 
-def test_segfault_is_crashed_row_and_hang_is_timeout_row(write_campaign, crashy_scenario, tmp_path):
+@pytest.mark.parametrize("workers", [1, 2])
+def test_segfault_is_crashed_row_and_hang_is_timeout_row(write_campaign, crashy_scenario, tmp_path, workers):
     camp = write_campaign(f"""
         name = "crashy"
         scenarios = ["{crashy_scenario}"]
         timeout = 3.0
         [grid]
-        "crashy.mode" = [1, 2, 0]   # the good run comes after the crash and the hang, on the same worker
+        "crashy.mode" = [1, 2, 0]   # with one worker the good run comes after the crash and the hang
         """)
-    res = run_campaign(camp, tmp_path / "out", workers=1, show_progress=False)
+    res = run_campaign(camp, tmp_path / "out", workers=workers, show_progress=False)
     by_mode = {r["crashy.mode"]: r for r in res.rows}
     assert by_mode[0]["status"] == "complete" and by_mode[0]["final.crashy.y"] == 1.0
     assert by_mode[1]["status"] == "crashed"

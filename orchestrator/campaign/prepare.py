@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,14 +133,19 @@ def _write_once(target: Path, data: bytes) -> None:
     if target.is_file() and target.stat().st_size == len(data):
         return
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, target)  # two workers on one machine may race: both write the same bytes
+    # a temporary name of its own per writer: two workers (processes, or threads of one process)
+    # may lay out the same file at once; both write the same bytes, and the last rename wins
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def default_cache() -> Path:
     """Where a worker keeps shipped files: ``$UAVCOSIM_CAMPAIGN_CACHE`` or a per-user temp folder."""
-    import tempfile
-
     env = os.environ.get("UAVCOSIM_CAMPAIGN_CACHE")
     return Path(env) if env else Path(tempfile.gettempdir()) / f"uavcosim-campaign-cache-{os.getuid()}"

@@ -9,6 +9,7 @@ behind.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -179,3 +180,12 @@ def fmu_instances():
     yield make
     for fmu in made:
         free(fmu)
+
+
+def clean_env(**extra) -> dict:
+    """This process's environment for an FMU host in a subprocess, without what would steer which
+    Python or code it loads (PYTHONPATH, PYTHONHOME, LD_PRELOAD, UAVCOSIM_PYTHON_LIBRARY), plus ``extra``."""
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "UAVCOSIM_PYTHON_LIBRARY")}
+    env.update(extra)
+    return env

@@ -3,7 +3,6 @@ loads each built FMU's linux64 binary, runs two instances for 1000 steps, and mu
 outputs as fmpy computes for the same inputs in this process."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import zipfile
@@ -13,18 +12,11 @@ import fmpy
 
 from uavcosim_fmus import build
 from _fmi import EXCITING_INPUTS as INPUTS
-from _fmi import free, instantiate, model_description
+from _fmi import clean_env, free, instantiate, model_description
 
 SYSTEM_LIBPYTHON = f"libpython3.{sys.version_info.minor}.so.1.0"  # Debian's package libpython3.11 (installed here)
 STEPS = 1000
 H = 0.005
-
-
-def _clean_env(**extra) -> dict:
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "UAVCOSIM_PYTHON_LIBRARY")}
-    env.update(extra)
-    return env
 
 
 def _run_host(c_host, fmu: Path, inputs: dict, env=None, steps=STEPS):
@@ -35,7 +27,7 @@ def _run_host(c_host, fmu: Path, inputs: dict, env=None, steps=STEPS):
     args = [str(c_host), str(unzipped / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"),
             md.guid, (unzipped / "resources").as_uri(), repr(H), str(steps),
             ",".join(f"{vr[n]}={v!r}" for n, v in inputs.items()), ",".join(str(vr[n]) for n in outputs)]
-    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env or _clean_env())
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env or clean_env())
     return proc, outputs
 
 
@@ -70,7 +62,7 @@ def test_a_libpython_named_by_the_variable_is_used(built_fmus, c_host):
     """The system's libpython by soname (Debian's /usr/lib/python3.11 standard library, not the
     build interpreter's) runs the FMU to the same numbers."""
     fmu = built_fmus["PositionPD"]
-    proc, outputs = _run_host(c_host, fmu, INPUTS["PositionPD"], env=_clean_env(UAVCOSIM_PYTHON_LIBRARY=SYSTEM_LIBPYTHON))
+    proc, outputs = _run_host(c_host, fmu, INPUTS["PositionPD"], env=clean_env(UAVCOSIM_PYTHON_LIBRARY=SYSTEM_LIBPYTHON))
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"from {SYSTEM_LIBPYTHON} ($UAVCOSIM_PYTHON_LIBRARY)" in proc.stderr
     expected = _fmpy_outputs(fmu, INPUTS["PositionPD"], outputs)
@@ -79,7 +71,7 @@ def test_a_libpython_named_by_the_variable_is_used(built_fmus, c_host):
 
 def test_no_python_library_gives_null_and_says_what_to_set(built_fmus, c_host):
     proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
-                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="/nonexistent/libpython3.11.so.1.0"))
+                        env=clean_env(UAVCOSIM_PYTHON_LIBRARY="/nonexistent/libpython3.11.so.1.0"))
     assert proc.returncode == 4, proc.stderr  # fmi2Instantiate returned NULL
     assert "no CPython >= 3.11 shared library found" in proc.stderr
     assert "/nonexistent/libpython3.11.so.1.0" in proc.stderr and "UAVCOSIM_PYTHON_LIBRARY" in proc.stderr
@@ -88,7 +80,7 @@ def test_no_python_library_gives_null_and_says_what_to_set(built_fmus, c_host):
 def test_a_library_that_is_not_cpython_is_refused(built_fmus, c_host):
     """A library that is not CPython >= 3.11 is named and refused (here: the C library)."""
     proc, _ = _run_host(c_host, built_fmus["PositionPD"], {}, steps=1,
-                        env=_clean_env(UAVCOSIM_PYTHON_LIBRARY="libc.so.6"))
+                        env=clean_env(UAVCOSIM_PYTHON_LIBRARY="libc.so.6"))
     assert proc.returncode == 4 and "libc.so.6: not a CPython library" in proc.stderr, proc.stderr
 
 
@@ -114,7 +106,7 @@ def test_the_binary_rebuilt_from_the_fmus_own_sources_runs(built_fmus, c_host, t
     md = model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     proc = subprocess.run([str(c_host), str(binary), md.guid, (unzipped / "resources").as_uri(), repr(H), "10",
-                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60, env=_clean_env())
+                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60, env=clean_env())
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["instance", "0:", "0.25", "instance", "1:", "0.25"]
 

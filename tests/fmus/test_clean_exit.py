@@ -9,7 +9,6 @@ _dl_fini; valgrind sees it every time, a plain run only when the freed block was
 """
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import subprocess
@@ -19,7 +18,7 @@ from pathlib import Path
 import fmpy
 import pytest
 
-from _fmi import model_description
+from _fmi import clean_env, model_description
 
 PYTHON_HOST = """
 import sys
@@ -36,8 +35,7 @@ s.doStep(0.0, 0.005); s.terminate(); s.freeInstance()
 def _valgrind(cmd: list[str], log: Path) -> str:
     if shutil.which("valgrind") is None:
         pytest.skip("valgrind is not installed (Debian: apt install valgrind)")
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD")}
-    env["PYTHONMALLOC"] = "malloc"  # Python's own allocator hides nothing from memcheck then
+    env = clean_env(PYTHONMALLOC="malloc")  # Python's own allocator hides nothing from memcheck then
     proc = subprocess.run(["valgrind", "--error-limit=no", "--num-callers=40", f"--log-file={log}", *cmd],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -305,9 +305,6 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
             problems.append(Problem("error", f"{where('fmu')}: {path}: {why}"))
             continue
         cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
-        if sc.isolation_of(name) == "process" and is_fmi3(md):  # the worker drives FMI 2.0 instances only
-            problems.append(Problem("error", f"{where('isolation')}: {path.name} is an FMI 3.0 FMU; isolation = \"process\" "
-                                    f"supports FMI 2.0 components only (run it with isolation = \"none\")"))
         if cm.ratio > 1 and sc.n_steps % cm.ratio:
             key = "step" if spec.step is not None else "use_default_step"
             problems.append(Problem("error", f"{where(key)}: the run ({sc.stop_time - sc.start_time:g} s) is not a whole number of "

@@ -5,7 +5,8 @@ A checkpoint at step index K (t_K = t0 + K*h) is taken before anything of step K
 FMU has completed its steps up to t_K, the non-feedthrough outputs are committed, the faults have
 seen their samples up to step K-1 and rows 0 .. K-1 are recorded. It holds
 
-* each component's state, as the FMU serialises it (fmi2GetFMUstate + fmi2SerializeFMUstate);
+* each component's state, as the FMU serialises it (fmi2GetFMUstate + fmi2SerializeFMUstate, FMI
+  3.0 the fmi3 calls), in this process or, for an isolated component, in its worker;
 * the master's: the step index and the signal vector ``sig`` (every output, the held outputs of
   multi-rate components, their pending ``next`` values, every input as last set, so delayed
   edges too);
@@ -39,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, RunError
+from ..fmi.model_description import is_fmi3
 from ..model import Scenario, is_multiple
 from ..system import System
 from .plan import Layout, make_layout, make_plan, time_at
@@ -91,16 +93,15 @@ def save_indices(sc: Scenario, times: Iterable[float], after: int = -1) -> list[
 
 
 def require_serializable(system: System, why: str) -> None:
-    """Every component must declare canGetAndSetFMUstate and canSerializeFMUstate, and run in
-    this process (an isolated FMU's state lives in its worker process)."""
+    """Every component must declare canGetAndSetFMUstate and canSerializeFMUstate (FMI 3.0:
+    canGetAndSetFMUState, canSerializeFMUState; fmpy reads both into the FMI 2.0 names). An
+    isolated component's state is serialised in its worker and crosses the socket as bytes."""
     bad = []
     for name, cm in system.components.items():
-        if system.scenario.isolation_of(name) == "process":
-            bad.append(f"component '{name}' ({cm.path}) runs with isolation = \"process\", whose FMU state "
-                       f"cannot be saved or restored (run it with isolation = \"none\")")
-            continue
         cs = cm.md.coSimulation
         missing = [f'{cap}="false"' for cap in ("canGetAndSetFMUstate", "canSerializeFMUstate") if not getattr(cs, cap, False)]
+        if is_fmi3(cm.md):  # as the FMU's modelDescription.xml spells them
+            missing = [m.replace("FMUstate", "FMUState") for m in missing]
         if missing:
             bad.append(f"component '{name}' ({cm.path}) declares {' and '.join(missing)}, so its state cannot be saved")
     if bad:
@@ -122,6 +123,19 @@ def scenario_document(sc: Scenario) -> dict[str, Any]:
         comp.pop("source", None)
     doc["faults"] = {f["name"]: f for f in doc["faults"]}
     return _numbers_as_floats(json.loads(json.dumps(doc, sort_keys=True, default=str)))
+
+
+# where the FMUs run and how long a call may take: not part of the state (an isolated run's rows are
+# the in-process run's, bit for bit), so a checkpoint resumes in process or isolated alike
+_PLACEMENT = ("isolation", "step_timeout")
+
+
+def _placement_left_out(doc: dict[str, Any]) -> dict[str, Any]:
+    doc = {k: v for k, v in doc.items() if k not in _PLACEMENT}
+    if isinstance(doc.get("components"), dict):
+        doc["components"] = {name: {k: v for k, v in c.items() if k not in _PLACEMENT} if isinstance(c, dict) else c
+                             for name, c in doc["components"].items()}
+    return doc
 
 
 def _numbers_as_floats(x: Any) -> Any:
@@ -306,7 +320,8 @@ def check_matches(ckpt: Checkpoint, system: System, layout: Layout) -> None:
     """Refuse a checkpoint of another scenario, other FMUs or another layout, naming what differs."""
     m, sc = ckpt.manifest, system.scenario
     where = f"--resume-from {ckpt.path}"
-    diffs = _differences(_numbers_as_floats(m["scenario"]["document"]), scenario_document(sc))
+    diffs = _differences(_placement_left_out(_numbers_as_floats(m["scenario"]["document"])),
+                         _placement_left_out(scenario_document(sc)))
     if diffs:
         shown = "; ".join(diffs[:8]) + (f"; ... ({len(diffs)} differences)" if len(diffs) > 8 else "")
         raise InputError(f"{where}: this run's scenario ({sc.path}) differs from the checkpoint's ({m['scenario']['path']}): {shown}")

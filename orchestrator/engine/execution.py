@@ -21,7 +21,7 @@ from .. import interrupts
 from ..errors import ComponentDiverged, RunError, Terminated
 from ..fmi.instance import Instance
 from ..fmi.instance3 import Instance3
-from ..fmi.isolated import IsolatedInstance
+from ..fmi.isolated import isolated
 from ..fmi.model_description import is_fmi3
 from ..interrupts import Interrupted
 from ..results import FAULT_EVENTS_CSV, RESULTS_CSV, open_writer, write_fault_events
@@ -160,8 +160,8 @@ class Execution:
                 for name in sc.components:
                     cm = self.system.components[name]
                     if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
-                        insts[name] = IsolatedInstance(cm, self.logging_on, timeout=sc.step_timeout)
-                    else:  # chosen once per component (FMI 3.0 with isolation is refused by load_system)
+                        insts[name] = isolated(cm, self.logging_on, timeout=sc.step_timeout)
+                    else:  # chosen once per component
                         insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)
                     interrupts.check(f"while loading the FMUs (after '{name}')")
                 self._steps(insts, manipulators, writer, out, state)

@@ -113,12 +113,14 @@ class Instance3(Instance):
         self.c_obj = ctypes.c_void_p(self.c)
         self._elements = dict(getattr(cm, "elements", {}))  # stand-in vr -> (array vr, index, count)
         self._array_values = _array_starts(cm)  # array vr -> [values last set]
-        self.raw_set_real = self.bare_set_real = self._scalars("fmi3SetFloat64")
-        self.raw_get_real = self.bare_get_real = self._scalars("fmi3GetFloat64")
+        self.raw_set_real = self.bare_set_real = self.scalars("fmi3SetFloat64")
+        self.raw_get_real = self.bare_get_real = self.scalars("fmi3GetFloat64")
         self.bare_do_step = self._do_step()
 
-    def _scalars(self, name: str):
-        """An FMI 3.0 get/set of scalars with the FMI 2.0 signature (nValues = number of references)."""
+    def scalars(self, name: str):
+        """An FMI 3.0 get/set of scalars with the FMI 2.0 signature (nValues = number of references);
+        array elements among the references take the whole-array path. Every typed entry point of the
+        engine comes from here (an isolated instance forwards this one method to its worker)."""
         bare = self.bare(name)
 
         def call(c, vr, n, buf):
@@ -206,7 +208,7 @@ class Instance3(Instance):
             idx = [i for i, v in enumerate(variables) if v.type == type_]
             if idx:
                 buf = (ctype * len(idx))()
-                fn = self._scalars(f"fmi3{direction.capitalize()}{type_}")
+                fn = self.scalars(f"fmi3{direction.capitalize()}{type_}")
                 out.append((fn, (ctypes.c_uint * len(idx))(*[variables[i].vr for i in idx]), ctypes.c_size_t(len(idx)),
                             buf, np.ctypeslib.as_array(buf), base + idx[0], base + idx[-1] + 1))
         return out

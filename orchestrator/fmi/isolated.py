@@ -1,6 +1,7 @@
 """An FMU instance in its own worker process (``isolation = "process"``), behind the interface of
-:class:`~uavcosim.fmi.instance.Instance`: the engine binds and steps it exactly as an in-process
-instance, only its construction differs.
+:class:`~uavcosim.fmi.instance.Instance` (FMI 2.0: :class:`IsolatedInstance`) or
+:class:`~uavcosim.fmi.instance3.Instance3` (FMI 3.0: :class:`IsolatedInstance3`): the engine binds
+and steps it exactly as an in-process instance, only its construction differs (:func:`isolated`).
 
 Why: a third-party FMU may crash (SIGSEGV), hang, or refuse a second instance in one process
 (``canBeInstantiatedOnlyOncePerProcess``). In a worker, a crash or a call that outlives
@@ -11,7 +12,12 @@ One round trip per macro step: the bare entry points the hot loop calls (``bare_
 ``bare_do_step``, ``bare_get_real`` and the Integer/Boolean ones from :meth:`bare`) defer the
 setters into the next request, and ``do_step`` sends them with the step; the outputs read after a
 step are learnt on the first read and then fetched in the step's reply (any other call in between
-drops them). The protocol is in :mod:`uavcosim.fmi.worker`.
+drops them). Each entry point carries its C type (FMI 3.0: ``fmi3SetInt8`` with ``c_int8``, ...),
+so the worker's buffers are the ones the in-process instance would use. Start values and single
+reads (``set_value``/``get_value``: arrays, strings, binaries) and the FMU state of a checkpoint
+(``serialized_state``/``restore_serialized_state``: the bytes the FMU serialises, sent in chunks)
+are run by the worker's own instance, so their results and messages are the in-process ones.
+The protocol is in :mod:`uavcosim.fmi.worker`.
 """
 from __future__ import annotations
 
@@ -33,7 +39,9 @@ from .. import errors
 from ..errors import RunError
 from ..interrupts import STOP, Interrupted
 from .instance import Instance
-from .worker import MARKER, MAX_PACKET, PREFETCH_BASE
+from .instance3 import C_TYPES, Instance3
+from .model_description import is_fmi3
+from .worker import MARKER, MAX_PACKET, PREFETCH_BASE, STATE_CHUNK
 
 START_TIMEOUT = 60.0  # s for a fresh interpreter to import fmpy and say ready (not an FMI call)
 FREE_TIMEOUT = 5.0  # s for fmi2Terminate + fmi2FreeInstance at the end before the worker is killed
@@ -77,6 +85,7 @@ class _Channel:
         self.view = memoryview(self.buf)
         self.poll = select.poll()
         self.poll.register(parent, select.POLLIN)
+        self.parts: list[bytes] = []  # the chunks of an FMU state the worker sent before its reply
 
     def receive(self, timeout: float | None, on_log) -> tuple:
         """The next reply; log packets on the way go to ``on_log``. WorkerDied on EOF or timeout,
@@ -103,6 +112,9 @@ class _Channel:
             msg = pickle.loads(self.view[:n])
             if msg[0] == "log":
                 on_log(msg[1])
+                continue
+            if msg[0] == "part":
+                self.parts.append(msg[1])
                 continue
             return msg
 
@@ -157,8 +169,27 @@ class _RemoteFMU:
         return call
 
 
+def isolated(cm, logging_on: bool = True, *, timeout: float | None = None) -> IsolatedInstance:
+    """The isolated instance of ``cm``'s FMU: FMI 3.0 or FMI 2.0 by its model description."""
+    return (IsolatedInstance3 if is_fmi3(cm.md) else IsolatedInstance)(cm, logging_on, timeout=timeout)
+
+
+def _ctype_of(fn: str):
+    """The C type of the buffer of FMI function ``fn`` (``fmi2SetReal``, ``fmi3GetUInt16``, ...)."""
+    type_ = fn[7:]  # after fmi2Set / fmi3Get
+    if type_ in ("Real", "Float64"):
+        return ctypes.c_double
+    if fn.startswith("fmi2"):  # fmi2Integer and fmi2Boolean are C ints
+        return ctypes.c_int
+    return C_TYPES[type_]
+
+
 class IsolatedInstance(Instance):
-    """An :class:`Instance` whose FMU lives in a worker process (see the module docstring)."""
+    """An FMI 2.0 :class:`Instance` whose FMU lives in a worker process (see the module docstring)."""
+
+    # FMI function names in messages (IsolatedInstance3: FMI 3.0's)
+    INSTANTIATE, FREE = "fmi2Instantiate", "fmi2Terminate/fmi2FreeInstance"
+    SET_REAL, GET_REAL, DO_STEP = "fmi2SetReal", "fmi2GetReal", "fmi2DoStep"
 
     def __init__(self, cm, logging_on: bool = True, *, timeout: float | None = None):  # noqa: D107 - no Instance.__init__: nothing loads here
         self.cm, self.name = cm, cm.name
@@ -178,14 +209,14 @@ class IsolatedInstance(Instance):
         self._ch = _Channel(cm.name)
         try:
             self._expect_ready()
-            self.request([("init", _what_the_worker_needs(cm), logging_on)], "fmi2Instantiate")
+            self.request([("init", _what_the_worker_needs(cm), logging_on)], self.INSTANTIATE)
         except RunError:
             self._ch.close()
             raise
         self.fmu = _RemoteFMU(self)
         self.c = self.c_obj = None  # the component pointer lives in the worker
-        self.raw_set_real = self.bare_set_real = self.bare("fmi2SetReal")
-        self.raw_get_real = self.bare_get_real = self.bare("fmi2GetReal")
+        self.raw_set_real = self.bare_set_real = self.bare(self.SET_REAL)
+        self.raw_get_real = self.bare_get_real = self.bare(self.GET_REAL)
         self.raw_do_step = self.bare_do_step = self._do_step
 
     def _expect_ready(self) -> None:
@@ -207,9 +238,9 @@ class IsolatedInstance(Instance):
     def bare(self, name: str):
         """``name``'s entry point with the FMI signature ``(c, vr, n, buffer) -> status``: a setter
         is deferred into the next request; a getter answers from the last step's reply."""
-        kind = "d" if name.endswith("Real") else "i"
-        size = ctypes.sizeof(ctypes.c_double if kind == "d" else ctypes.c_int)
-        if name.startswith("fmi2Set"):
+        kind = _ctype_of(name)
+        size = ctypes.sizeof(kind)
+        if name[4:7] == "Set":
             def setter(c, vr, n, buf):
                 n = getattr(n, "value", n)
                 self._fresh = {}
@@ -232,7 +263,7 @@ class IsolatedInstance(Instance):
 
         return getter
 
-    def _key(self, fn: str, vr, n: int, kind: str) -> int:
+    def _key(self, fn: str, vr, n: int, kind) -> int:
         ident = (id(vr), n, fn)
         key = self._keys.get(ident)
         if key is None:
@@ -244,7 +275,7 @@ class IsolatedInstance(Instance):
     def _do_step(self, c, t, h, no_prior):
         t, h = getattr(t, "value", t), getattr(h, "value", h)
         self.t = t
-        code, got = self.request([("step", t, h)], f"fmi2DoStep(t = {t:.9g}, h = {h:g})")[-1]
+        code, got = self.request([("step", t, h)], f"{self.DO_STEP}(t = {t:.9g}, h = {h:g})")[-1]
         self._fresh = {key: (c_, data) for key, c_, data in got}
         return code
 
@@ -290,20 +321,62 @@ class IsolatedInstance(Instance):
         if i >= PREFETCH_BASE:
             j = i - PREFETCH_BASE
             key = self._prefetched[j] if j < len(self._prefetched) else None
-            return f"{self._fn_of(key)} (outputs, after fmi2DoStep)"
+            return f"{self._fn_of(key)} (outputs, after {self.DO_STEP})"
         if not 0 <= i < len(ops):
             return "a call between FMI calls"
         op = ops[i]
+        fmi, st, de = self.STATE_API
         if op[0] == "step":
-            return f"fmi2DoStep(t = {op[1]:.9g}, h = {op[2]:g})"
+            return f"{self.DO_STEP}(t = {op[1]:.9g}, h = {op[2]:g})"
         if op[0] in ("set", "get"):
             return f"{self._fn_of(op[1])} ({'inputs' if op[0] == 'set' else 'outputs'})"
         if op[0] == "call":
-            return {"instantiate": "fmi2Instantiate"}.get(op[1], _fmi_name(op[1]))
-        return {"init": "fmi2Instantiate", "free": "fmi2Terminate/fmi2FreeInstance"}.get(op[0], op[0])
+            return self.INSTANTIATE if op[1] == "instantiate" else self._fmi_name(op[1])
+        if op[0] in ("setv", "getv"):
+            return f"{self._value_call(op[0][:3].capitalize(), op[1])}({op[1].name})"
+        if op[0] == "state_get":
+            return f"{fmi}Get{st}/{fmi}Serialize{st}"
+        if op[0] == "state_set":
+            return f"{fmi}{de[0].upper()}{de[1:]}{st}/{fmi}Set{st}"
+        return {"init": self.INSTANTIATE, "free": self.FREE}.get(op[0], op[0])
 
     def _fn_of(self, key: int | None) -> str:
-        return next((ident[2] for ident, k in self._keys.items() if k == key), "fmi2GetReal")
+        return next((ident[2] for ident, k in self._keys.items() if k == key), self.GET_REAL)
+
+    def _fmi_name(self, method: str) -> str:
+        """fmpy's method name as the FMI function (``setupExperiment`` -> ``fmi2SetupExperiment``)."""
+        return f"fmi{self.fmi_version}{method[:1].upper()}{method[1:]}"
+
+    @staticmethod
+    def _value_call(verb: str, v) -> str:
+        """The FMI 2.0 function that sets/gets ``v`` (``Set``/``Get``)."""
+        return f"fmi2{verb}" + {"Enumeration": "Integer"}.get(v.type, v.type)
+
+    # -- typed single values and FMU states: run by the worker's own instance
+
+    def set_value(self, v, value) -> None:
+        self.request([("setv", v, value, self.phase, self.t)], f"{self._value_call('Set', v)}({v.name})")
+
+    def get_value(self, v):
+        return self.request([("getv", v, self.phase, self.t)], f"{self._value_call('Get', v)}({v.name})")[-1]
+
+    def serialized_state(self) -> bytes:
+        """The FMU's state, serialised in the worker, as the bytes it sent (see the worker)."""
+        self._ch.parts = []
+        ops = [("state_get", self.phase, self.t, STATE_CHUNK)]
+        size = self.request(ops, self._describe(ops, 0))[-1]
+        data, self._ch.parts = b"".join(self._ch.parts), []
+        if len(data) != size:  # pragma: no cover - a lost packet would be a bug in the protocol
+            raise RunError(f"component '{self.name}' ({self.cm.path.name}): its worker sent {len(data)} of the FMU state's {size} bytes")
+        return data
+
+    def restore_serialized_state(self, data: bytes) -> None:
+        """Send the state's bytes in chunks; the worker deserialises and sets it."""
+        chunks = [data[i:i + STATE_CHUNK] for i in range(0, len(data), STATE_CHUNK)] or [b""]
+        for chunk in chunks[:-1]:
+            self.request([("state_put", chunk)], "sending the FMU state to the worker")
+        ops = [("state_put", chunks[-1]), ("state_set", self.phase, self.t)]
+        self.request(ops, self._describe(ops, 1))
 
     def _died(self, why: str, what: str) -> RunError:
         where = self._ch.where()
@@ -332,15 +405,32 @@ class IsolatedInstance(Instance):
         self.fmu = None
 
 
+class IsolatedInstance3(IsolatedInstance, Instance3):
+    """An FMI 3.0 :class:`Instance3` whose FMU lives in a worker process. Its typed entry points
+    (:meth:`Instance3.typed_buffers`) come from :meth:`scalars`, forwarded here to the worker,
+    whose Instance3 handles nValues and array elements; messages name the FMI 3.0 calls
+    (``fail`` and ``fmi_version`` are Instance3's)."""
+
+    INSTANTIATE, FREE = "fmi3InstantiateCoSimulation", "fmi3Terminate/fmi3FreeInstance"
+    SET_REAL, GET_REAL, DO_STEP = "fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"
+
+    def scalars(self, name: str):
+        return self.bare(name)
+
+    @staticmethod
+    def _value_call(verb: str, v) -> str:
+        return f"fmi3{verb}" + {"Enumeration": "Int64"}.get(v.type, v.type)
+
+
 def _what_the_worker_needs(cm) -> SimpleNamespace:
-    """The part of a ComponentModel an Instance reads (small whatever the model description's size:
-    one request is one socket packet)."""
+    """The part of a ComponentModel an Instance or Instance3 reads (small whatever the model
+    description's size: one request is one socket packet): for FMI 3.0 also the event-mode flag
+    (its message), the array elements and the variables that stand for them (their start values)."""
     md = cm.md
-    return SimpleNamespace(name=cm.name, path=cm.path, md=SimpleNamespace(
-        guid=md.guid, coSimulation=SimpleNamespace(modelIdentifier=md.coSimulation.modelIdentifier),
+    elements = dict(getattr(cm, "elements", {}) or {})
+    element_vars = {name: v for name, v in cm.vars.items() if v.vr in elements} if elements else {}
+    return SimpleNamespace(name=cm.name, path=cm.path, elements=elements, vars=element_vars, md=SimpleNamespace(
+        guid=md.guid, fmiVersion=md.fmiVersion,
+        coSimulation=SimpleNamespace(modelIdentifier=md.coSimulation.modelIdentifier,
+                                     hasEventMode=getattr(md.coSimulation, "hasEventMode", False)),
         logCategories=[SimpleNamespace(name=c.name) for c in (md.logCategories or [])]))
-
-
-def _fmi_name(method: str) -> str:
-    """fmpy's method name as the FMI function (``setupExperiment`` -> ``fmi2SetupExperiment``)."""
-    return "fmi2" + method[:1].upper() + method[1:]

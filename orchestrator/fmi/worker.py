@@ -2,12 +2,21 @@
 driven through a socket by :class:`uavcosim.fmi.isolated.IsolatedInstance`.
 
 Started as ``python -m uavcosim.fmi.worker SOCKET_FD MARKER_FD``. Each request is one pickled
-list of operations, run in order on a real :class:`~uavcosim.fmi.instance.Instance`; the reply
-is one pickled tuple. A macro step is one request (``set`` inputs, ``step``, then the outputs
-registered with ``prefetch``), so it costs one round trip. Log messages are sent the moment the
-FMU logs them (``("log", text)`` packets), so the last words of an FMU that then crashes reach
-the parent. Before each operation the worker writes its index into the shared marker page: if
-the FMU crashes or hangs, the parent reads there which FMI call it was in.
+list of operations, run in order on a real :class:`~uavcosim.fmi.instance.Instance` (FMI 2.0)
+or :class:`~uavcosim.fmi.instance3.Instance3` (FMI 3.0, chosen by the model description the
+``init`` operation carries); the reply is one pickled tuple. A macro step is one request (``set``
+inputs, ``step``, then the outputs registered with ``prefetch``), so it costs one round trip.
+Each registered entry point has its own C buffer of its FMI type (``c_double`` for Real/Float64,
+``c_int`` for FMI 2.0 Integer/Boolean, the FMI 3.0 type's own C type otherwise), so values cross
+the socket as the bytes the FMU reads and writes. Log messages are sent the moment the FMU logs
+them (``("log", text)`` packets), so the last words of an FMU that then crashes reach the parent.
+Before each operation the worker writes its index into the shared marker page: if the FMU
+crashes or hangs, the parent reads there which FMI call it was in.
+
+FMU states (checkpoints) travel as bytes: ``state_get`` serialises the FMU's state here
+(Get + Serialize FMU state) and sends it in ``("part", bytes)`` packets of the size the parent
+asks (:data:`STATE_CHUNK`) before the reply; ``state_put`` collects such chunks from the parent
+and ``state_set`` deserialises and sets them.
 
 The worker ignores SIGINT/SIGTERM/SIGHUP (the parent decides when the run ends and frees the
 instance) and dies with its parent (PR_SET_PDEATHSIG on Linux), even while hanging in an FMU.
@@ -25,10 +34,13 @@ import sys
 
 from ..errors import RunError
 from .instance import Instance
+from .instance3 import Instance3
+from .model_description import is_fmi3
 
 MARKER = struct.Struct("<i")  # index of the operation in progress (-1: idle); prefetch j: 1000 + j
 PREFETCH_BASE = 1000
 MAX_PACKET = 1 << 20
+STATE_CHUNK = MAX_PACKET - (1 << 16)  # bytes of FMU state per packet (room left for pickle's framing)
 
 
 class _StreamedLog(collections.deque):
@@ -43,8 +55,8 @@ class _StreamedLog(collections.deque):
         self._send(("log", text))
 
 
-class _WorkerInstance(Instance):
-    """An Instance whose log is streamed to the parent (set before fmi2Instantiate can log)."""
+class _Streamed:
+    """Mixin: the instance's log is streamed to the parent (set before the instantiation can log)."""
 
     send = None
 
@@ -57,12 +69,21 @@ class _WorkerInstance(Instance):
         self._log = _StreamedLog(self.send, value.maxlen)
 
 
+class _WorkerInstance(_Streamed, Instance):
+    """An FMI 2.0 Instance whose log is streamed to the parent."""
+
+
+class _WorkerInstance3(_Streamed, Instance3):
+    """An FMI 3.0 Instance3 whose log is streamed to the parent."""
+
+
 class Worker:
     def __init__(self, sock: socket.socket, marker: mmap.mmap):
         self.sock, self.marker = sock, marker
         self.inst: Instance | None = None
         self.table: dict[int, tuple] = {}  # key -> (function, vr array, count, buffer, size in bytes)
         self.prefetch: list[int] = []
+        self.incoming: list[bytes] = []  # chunks of an FMU state sent by the parent (state_put)
 
     def send(self, obj) -> None:
         self.sock.send(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL))
@@ -102,15 +123,18 @@ class Worker:
     # -- operations
 
     def op_init(self, cm, logging_on: bool):
-        _WorkerInstance.send = self.send
-        self.inst = _WorkerInstance(cm, logging_on)
+        _Streamed.send = self.send
+        self.inst = (_WorkerInstance3 if is_fmi3(cm.md) else _WorkerInstance)(cm, logging_on)
         return None
 
-    def op_reg(self, key: int, fn_name: str, vrs: list[int], kind: str):
+    def op_reg(self, key: int, fn_name: str, vrs: list[int], ctype):
+        """Register an entry point of the hot loop: ``fn_name`` on ``vrs`` with a buffer of ``ctype``."""
         inst = self.inst
         n = len(vrs)
-        fn = {"fmi2SetReal": inst.bare_set_real, "fmi2GetReal": inst.bare_get_real}.get(fn_name) or inst.bare(fn_name)
-        ctype = ctypes.c_double if kind == "d" else ctypes.c_int
+        if isinstance(inst, Instance3):  # FMI 3.0: the typed calls with their nValues and array elements
+            fn = inst.scalars(fn_name)
+        else:
+            fn = {"fmi2SetReal": inst.bare_set_real, "fmi2GetReal": inst.bare_get_real}.get(fn_name) or inst.bare(fn_name)
         buf = (ctype * max(n, 1))()
         self.table[key] = (fn, (ctypes.c_uint * max(n, 1))(*vrs), ctypes.c_size_t(n), buf, ctypes.sizeof(ctype) * n)
 
@@ -139,9 +163,34 @@ class Worker:
         return code, got
 
     def op_call(self, method: str, args: tuple, kwargs: dict, phase: str, t: float):
+        inst = self._at(phase, t)
+        return inst.call(method, lambda: getattr(inst.fmu, method)(*args, **kwargs))
+
+    def _at(self, phase: str, t: float) -> Instance:
         inst = self.inst
         inst.phase, inst.t = phase, t
-        return inst.call(method, lambda: getattr(inst.fmu, method)(*args, **kwargs))
+        return inst
+
+    def op_setv(self, v, value, phase: str, t: float):
+        """A start value or a single typed set (``Instance.set_value``: arrays, strings, binaries)."""
+        self._at(phase, t).set_value(v, value)
+
+    def op_getv(self, v, phase: str, t: float):
+        return self._at(phase, t).get_value(v)
+
+    def op_state_get(self, phase: str, t: float, chunk: int) -> int:
+        """The FMU's serialised state, sent in ``part`` packets of ``chunk`` bytes; returns its size."""
+        data = self._at(phase, t).serialized_state()
+        for i in range(0, len(data), chunk):
+            self.send(("part", data[i:i + chunk]))
+        return len(data)
+
+    def op_state_put(self, chunk: bytes):
+        self.incoming.append(chunk)
+
+    def op_state_set(self, phase: str, t: float):
+        data, self.incoming = b"".join(self.incoming), []
+        self._at(phase, t).restore_serialized_state(data)
 
     def op_free(self, terminate: bool):
         if self.inst is not None:

@@ -298,8 +298,51 @@ def test_info_check_and_export_ssp_accept_or_explain_fmi3(scenario, zoo3, tmp_pa
         api.export_ssp(path, tmp_path / "x.ssp")
 
 
-def test_an_fmi3_component_with_process_isolation_is_refused_before_running(scenario):
-    path = src_p3(scenario, ["src.y -> p3.f64_in"], 'isolation = "process"\n')
-    found = messages(path)
-    assert any(m.startswith("error") and "components.p3.isolation" in m and "is an FMI 3.0 FMU" in m
-               and "FMI 2.0 components only" in m for m in found), found
+def run_both(path, overrides=()):
+    """The run in process and with every component isolated (``run --isolation process``)."""
+    out = []
+    for mode in ("none", "process"):
+        sc = api.load_scenario(path, overrides=overrides)
+        sc.force_isolation(mode)
+        out.append(Execution(load_system(sc), None).run())
+    return out
+
+
+ISOLATED_CASES = {  # (scenario builder, overrides, expected status): every FMI 3.0 path of the engine
+    "every type": (lambda sc: sc(TYPES_SCENARIO), (), "complete"),
+    "array elements": (lambda sc: src_p3(sc, ["src.y -> p3.f64_array_in[2]"], '[[faults]]\ntype = "gain"\n'
+                                         'target = "src.y -> p3.f64_array_in[2]"\nk = 2.0\n[record]\n'
+                                         'add = ["p3.f64_array_out[1]", "p3.f64_array_out[2]", "p3.f64_array_out[3]"]\n'),
+                       ["p3.f64_array_in[3]=7.5"], "complete"),
+    "string, binary, 64-bit start values": (lambda sc: sc('[simulation]\nstop_time = 0.01\ndivergence_bound = 1e30\n'
+                                                          '[components.p3]\nfmu = "{Passthrough3}"\n'),
+                                            ['p3.label="hello"', 'p3.blob="ff01"', "p3.i8_in=-5", "p3.u64_in=18446744073709551615"],
+                                            "complete"),
+    "failing fmi3DoStep": (lambda sc: src_p3(sc, ["src.y -> p3.f64_in"], "parameters = { fail_at = 0.02 }\n"), (), "failed"),
+    "integer out of range": (lambda sc: src_p3(sc, ["a.n -> p3.i8_in"], '[components.a]\nfmu = "{IntBool}"\n'),
+                             ["simulation.stop_time=1.0"], "failed"),
+    "terminateSimulation": (lambda sc: torque(sc, "Terminate3", "term", "T = 0.02"), (), "terminated"),
+    "early return": (lambda sc: torque(sc, "EarlyReturn3", "er", "early_at = 0.02, ignore_permission = true"), (), "failed"),
+    "event mode required": (lambda sc: torque(sc, "EventMode3", "ev"), (), "failed"),
+    "PositionPD_slx3": (lambda sc: sc('[simulation]\nstop_time = 0.5\nstep = 0.005\n[components.pd]\nfmu = "{PositionPD_slx3}"\n'
+                                      'start = { "ref.pos[3]" = 1.0, "meas.vel[3]" = -0.25 }\n'), (), "complete"),
+}
+
+
+@pytest.mark.parametrize("case", ISOLATED_CASES)
+def test_an_isolated_fmi3_component_runs_as_in_process_bit_for_bit(scenario, case):
+    build, overrides, status = ISOLATED_CASES[case]
+    inproc, iso = run_both(build(scenario), overrides)
+    assert inproc.status == iso.status == status, (inproc.message, iso.message)
+    assert iso.message == inproc.message  # the same FMI 3.0 call names, time and FMU log
+    assert iso.columns == inproc.columns and iso.steps_done == inproc.steps_done
+    assert np.array_equal(iso.data, inproc.data)
+    assert "fmi2" not in (iso.message or ""), iso.message  # FMI 3.0 calls are named as such
+
+
+def test_once_per_process_fmi3_fmus_run_side_by_side_when_one_is_isolated(scenario):
+    two = TORQUE.replace("{name}", "one").replace("{{fmu}}", "{OncePerProcess3}") + '[components.two]\nfmu = "{OncePerProcess3}"\n'
+    assert any('declares canBeInstantiatedOnlyOncePerProcess="true"' in m for m in messages(scenario(two)))
+    r = run(scenario(two + 'isolation = "process"\n', "iso.toml"))
+    assert r.status == "complete", r.message
+    assert r.steps_done == 10 and np.array_equal(r.column("one.tau_p")[:-1], r.column("src.y")[:-1])  # passed through

@@ -170,14 +170,44 @@ def test_two_builds_of_one_fmu_run_side_by_side_when_isolated(write_scenario, tm
     assert np.array_equal(r.column("b.y")[:-1], u + 100.0)
 
 
-def test_checkpoints_with_an_isolated_component_are_refused_before_the_run(write_scenario, tmp_path):
+def test_checkpoints_with_isolated_components_ask_only_for_the_state_capabilities(write_scenario, tmp_path):
+    """An isolated FMU's state crosses its worker's socket; what is refused is an FMU that cannot
+    serialise its state, isolated or not, before anything runs."""
     from uavcosim.api import run_scenario
 
     with pytest.raises(InputError) as e:
         run_scenario(_scenario(write_scenario, a='isolation = "process"'), tmp_path / "o", plots=False, save_state_at=[0.1])
     msg = str(e.value)
-    assert msg.startswith("--save-state-at: ") and "component 'a'" in msg and 'runs with isolation = "process"' in msg
+    assert msg.startswith("--save-state-at: ") and "component 'a'" in msg and "isolation" not in msg
+    assert 'canGetAndSetFMUstate="false" and canSerializeFMUstate="false"' in msg
     assert not (tmp_path / "o" / "results.csv").exists()
+
+
+def test_fmu_states_cross_the_socket_in_chunks_and_resume_bit_for_bit(tmp_path, monkeypatch):
+    """The paper's NAS loop with the plant and the attitude controller isolated: a checkpoint at
+    0.1 s whose states came through the workers in 64-byte chunks (each about 1 kB: many packets each
+    way), resumed, gives the uninterrupted in-process run's rows."""
+    from pathlib import Path
+
+    from uavcosim import api
+    from uavcosim.fmi import isolated
+
+    monkeypatch.setattr(isolated, "STATE_CHUNK", 64)
+    repo = Path(__file__).resolve().parents[2]
+    p = tmp_path / "n.toml"
+    p.write_text(f'extends = "{repo / "scenarios/paper/nas_nominal.toml"}"\n[simulation]\nstop_time = 0.2\n'
+                 '[components.plant]\nisolation = "process"\n[components.attitude]\nisolation = "process"\n')
+    kw = {"fmu_dir": repo / "build" / "fmus", "plots": False}
+    plain = api.run_scenario(api.load_scenario(p), tmp_path / "plain", **kw)
+    saving = api.run_scenario(api.load_scenario(p), tmp_path / "saving", save_state_at=[0.1], **kw)
+    ckpt = tmp_path / "saving" / "checkpoint_0.1s.zip"
+    sizes = {name: c["state_bytes"] for name, c in api.read_checkpoint(ckpt)["components"].items()}
+    assert sizes["plant"] > 64 * 10 and sizes["attitude"] > 64 * 10, sizes
+    resumed = api.run_scenario(api.load_scenario(p), tmp_path / "resumed", resume_from=ckpt, **kw)
+    assert plain.status == saving.status == resumed.status == "complete", resumed.message
+    expected = (tmp_path / "plain" / "results.csv").read_bytes()
+    assert (tmp_path / "saving" / "results.csv").read_bytes() == expected
+    assert (tmp_path / "resumed" / "results.csv").read_bytes() == expected
 
 
 def test_an_isolated_component_ends_the_run_terminated_or_diverged_as_in_process(misbehaver, tmp_path):

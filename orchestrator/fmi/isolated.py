@@ -417,6 +417,11 @@ class IsolatedInstance3(IsolatedInstance, Instance3):
     def scalars(self, name: str):
         return self.bare(name)
 
+    def _fmi_name(self, method: str) -> str:
+        if method == "setupExperiment":  # FMI 3.0 has no such call: Instance3 applies it at initialisation
+            return "fmi3EnterInitializationMode (start/stop/tolerance)"
+        return super()._fmi_name(method)
+
     @staticmethod
     def _value_call(verb: str, v) -> str:
         return f"fmi3{verb}" + {"Enumeration": "Int64"}.get(v.type, v.type)

@@ -61,6 +61,8 @@ COMPONENTS: dict[str, str] = {
     "AttitudeCAS": "uavcosim_fmus.components.attitude:AttitudeCAS",
     "AttitudeNAS": "uavcosim_fmus.components.attitude:AttitudeNAS",
     "FaultBlock": "uavcosim_fmus.components.fault_block:FaultBlock",
+    "MotorMixer": "uavcosim_fmus.components.motor_mixer:MotorMixer",
+    "FlightSafety": "uavcosim_fmus.components.flight_safety:FlightSafety",
 }
 
 PACKAGE = bundle.PACKAGE

@@ -52,6 +52,7 @@ UNITS: dict[str, dict[str, int]] = {
     "N.s/m": {"kg": 1, "s": -1},         # translational drag coefficient
     "N.m.s": {"kg": 1, "m": 2, "s": -1},  # rotational drag coefficient
     "N.s2": {"kg": 1, "m": 1},            # k_f: thrust per (rad/s)^2, written without the rad
+    "1/N": {"kg": -1, "m": -1, "s": 2},   # MotorMixer cmd_per_newton: motor command per newton
     "kg2.m4": {"kg": 2, "m": 4},          # adaptation gains (CAS/NAS)
     "kg2.m4.s": {"kg": 2, "m": 4, "s": 1},
     "kg2.m4.s2": {"kg": 2, "m": 4, "s": 2},

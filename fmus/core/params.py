@@ -15,7 +15,8 @@ def _load(file: str) -> dict:
 
 
 def vehicle(name: str = "paper") -> dict:
-    """Vehicle parameters (SI) from params/vehicle.toml: 'paper' (Table 1 as printed) or 'mambo'."""
+    """Vehicle parameters (SI) from params/vehicle.toml: 'paper' (Table 1 as printed),
+    'mambo' (physically consistent rotor) or 'mambo_flight' (the flight test's physical Mambo)."""
     sets = _load("vehicle")
     if name not in sets:
         raise KeyError(f"{PARAMS_DIR / 'vehicle.toml'}: no vehicle set {name!r}; expected one of {sorted(sets)}")

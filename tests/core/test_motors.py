@@ -1,0 +1,133 @@
+"""Motors behind the mixer (uavcosim_fmus.core.motors): round trip, saturation, lag, cut."""
+import math
+
+import numpy as np
+import pytest
+
+from uavcosim_fmus.core import mixer, motors
+from uavcosim_fmus.core.params import vehicle
+
+V = vehicle("mambo_flight")
+P = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"])
+H = 0.005
+
+
+def sample(thrust, tp=0.0, tq=0.0, tr=0.0, *, enable=True, state=(0.0,) * 4, h=H, params=P):
+    return motors.motor_sample(thrust, tp, tq, tr, enable=enable, state=state, h=h, P=params)
+
+
+def test_defaults_are_the_minidrone_models():
+    assert (P.cmd_per_newton, P.cmd_min, P.cmd_max, P.motor_tau) == (1530.7, 10.0, 500.0, 0.0)
+
+
+def test_below_saturation_thrust_and_torques_round_trip_to_1e_12():
+    rng = np.random.default_rng(17)
+    hover = V["m"] * V["g"]
+    checked = 0
+    for _ in range(2000):
+        req = (hover * rng.uniform(0.3, 1.6), *(rng.normal(size=3) * [2e-3, 2e-3, 2e-4]))
+        raw = motors.commands(*req, P)
+        if not all(P.cmd_min < c < P.cmd_max for c in raw):
+            continue
+        out = sample(*req)
+        assert not out.saturated and out.commands == raw
+        got = (out.thrust, *out.torques)
+        for want, have in zip(req, got):
+            assert abs(have - want) <= 1e-12 * max(1.0, abs(want)) and abs(have - want) <= 1e-12
+        checked += 1
+    assert checked > 1000
+
+
+def test_commands_are_the_mixer_forces_times_1530_7():
+    req = (0.62, 1e-3, -5e-4, 1e-4)
+    f = mixer.forces_from_commands(*req, l=V["l"], d=V["d"])
+    assert sample(*req).commands == tuple(1530.7 * fi for fi in f)
+
+
+def test_hover_command_is_about_237():
+    out = sample(V["m"] * V["g"])
+    assert out.commands == pytest.approx((236.5,) * 4, abs=0.5)
+    assert out.forces == pytest.approx((0.1545,) * 4, abs=1e-4)
+
+
+@pytest.mark.parametrize("cmd", [10.0, 500.0, 10.0 + 1e-12, 500.0 - 1e-10])
+def test_a_command_at_or_inside_a_limit_is_not_clipped(cmd):
+    assert motors.saturate(cmd, 10.0, 500.0) == cmd
+
+
+@pytest.mark.parametrize("cmd, clipped", [(math.nextafter(500.0, 1e9), 500.0), (1e6, 500.0),
+                                          (math.nextafter(10.0, 0.0), 10.0), (-3.0, 10.0)])
+def test_a_command_beyond_a_limit_is_clipped_to_it_exactly(cmd, clipped):
+    assert motors.saturate(cmd, 10.0, 500.0) == clipped
+
+
+def test_saturation_holds_exactly_at_the_limits_and_is_flagged():
+    out = sample(1.0, 0.02)  # rotors 1 and 4 above cmd_max
+    raw = motors.commands(1.0, 0.02, 0.0, 0.0, P)
+    assert raw[0] > 500.0 and raw[3] > 500.0 and 10.0 < raw[1] < 500.0
+    assert out.commands[0] == out.commands[3] == 500.0 and out.commands[1:3] == raw[1:3]
+    assert out.saturated
+    assert out.forces[0] == 500.0 / 1530.7
+    assert out.thrust < 1.0 and out.torques[0] < 0.02  # a plain clip costs thrust and torque
+    low = sample(0.0)  # zero thrust: every motor at cmd_min
+    assert low.commands == (10.0,) * 4 and low.saturated and low.thrust == pytest.approx(40.0 / 1530.7)
+    top = sample(100.0)
+    assert top.commands == (500.0,) * 4 and top.thrust == pytest.approx(4 * 500.0 / 1530.7)
+
+
+def test_a_command_exactly_at_a_limit_is_not_flagged():
+    exact = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], cmd_per_newton=1000.0)  # binary-exact products
+    top = sample(2.0, params=exact)  # 0.5 N per rotor: command 500 exactly
+    assert top.commands == (500.0,) * 4 and not top.saturated
+    bottom = sample(0.04, params=exact)  # 0.01 N per rotor: command 10 (to rounding), not below
+    assert bottom.commands == pytest.approx((10.0,) * 4, rel=1e-15) and not bottom.saturated
+    assert not sample(0.5).saturated
+
+
+def test_cut_motors_give_no_thrust_and_reset_the_lag():
+    lagged = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], motor_tau=0.05)
+    out = sample(0.62, 1e-3, enable=False, state=(0.15,) * 4, params=lagged)
+    assert out.commands == out.forces == out.state == (0.0,) * 4
+    assert (out.thrust, *out.torques, out.Omega) == (0.0,) * 5 and not out.saturated
+
+
+def test_lag_is_the_exact_solution_of_the_first_order_ode():
+    tau, h, f0, fc = 0.03, 0.005, 0.1, 0.2
+    mean, end = motors.lag_step(f0, fc, h, tau)
+    assert end == pytest.approx(fc + (f0 - fc) * math.exp(-h / tau), rel=1e-15)
+    # mean = (1/h) * integral over the step, by a fine quadrature of the closed form
+    s = np.linspace(0.0, h, 20001)
+    integral = np.trapezoid(fc + (f0 - fc) * np.exp(-s / tau), s)
+    assert mean == pytest.approx(integral / h, rel=1e-9)
+    assert motors.lag_step(f0, fc, h, 0.0) == (fc, fc)
+    assert motors.lag_factor(h, 0.0) == 0.0 and motors.lag_factor(h, tau) == pytest.approx(math.exp(-h / tau))
+
+
+def test_lagged_impulse_over_many_steps_equals_the_continuous_response():
+    """From rest (state 0) towards a held command: the sum of step-mean forces x h equals
+    integral_0^T f_c (1 - exp(-t/tau)) dt = f_c (T - tau (1 - exp(-T/tau)))."""
+    tau = 0.04
+    lagged = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], motor_tau=tau)
+    state, impulse, n = (0.0,) * 4, 0.0, 40
+    for _ in range(n):
+        out = sample(0.62, state=state, params=lagged)
+        state, impulse = out.state, impulse + out.forces[0] * H
+    fc, T = 0.62 / 4, n * H
+    assert impulse == pytest.approx(fc * (T - tau * (1 - math.exp(-T / tau))), rel=1e-12)
+    assert state[0] == pytest.approx(fc * (1 - math.exp(-T / tau)), rel=1e-12)
+
+
+def test_no_lag_or_initialisation_delivers_the_command_at_once():
+    lagged = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], motor_tau=0.05)
+    at_init = sample(0.62, h=0.0, params=lagged)
+    assert at_init.forces == at_init.state == pytest.approx((0.155,) * 4, rel=1e-12)
+    plain = sample(0.62)
+    assert plain.forces == plain.state
+
+
+def test_omega_is_the_plants():
+    req = (0.62, 1e-3, -5e-4, 2e-4)
+    out = sample(*req)
+    plant_forces = mixer.forces_from_commands(out.thrust, *out.torques, l=V["l"], d=V["d"])
+    assert out.Omega == pytest.approx(mixer.relative_rotor_speed(plant_forces, k_f=V["k_f"]), rel=1e-9, abs=1e-9)
+    assert out.Omega == mixer.relative_rotor_speed(out.forces, k_f=V["k_f"])

@@ -53,6 +53,10 @@ EXCITING_INPUTS = {
     "AttitudeCAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
     "AttitudeNAS": {"phi_ref": 0.05, "theta_ref": -0.03, "psi_ref": 0.1, "p": 0.01, "q": -0.02, "Omega": 1.0},
     "FaultBlock": {"u": 0.3},
+    # below saturation (cmd 45..440), so every output but `saturated` moves; motor_enable stays 1
+    "MotorMixer": {"thrust": 0.62, "tau_p": 2e-3, "tau_q": -3e-3, "tau_r": 2e-4},
+    # inside every bound even at 1.5 x (no flag: a flag would end the run); fence_margin moves
+    "FlightSafety": {"x": 0.6, "y": -0.4, "vx": 0.3, "vy": 0.2, "vz": -0.1, "z_true": 0.5, "flow_vx": 0.4, "flow_vy": 0.1},
     "ReferenceTrajectory": {},
 }
 

@@ -176,6 +176,9 @@ DECLARED_BOUNDS = {
     "AttitudeNAS": {"Ix": "> 0", "Iy": "> 0", "Iz": "> 0", "divergence_limit": "> 0", "alpha_discretisation": "0..1"},
     "ReferenceTrajectory": {f"{a}_move_duration": ">= 0" for a in ("x", "y", "z", "psi")},
     "FaultBlock": {"n_events": "0..4"},
+    "MotorMixer": {**dict.fromkeys(("l", "d", "k_f", "cmd_per_newton", "cmd_max"), "> 0"),
+                   **dict.fromkeys(("cmd_min", "motor_tau"), ">= 0")},
+    "FlightSafety": {**dict.fromkeys(("x_max", "y_max", "rate_max", "flow_error_max"), "> 0"), "stop_on_crash": "0..1"},
 }
 
 

@@ -78,7 +78,8 @@ def kinds(problems, severity=None):
 
 
 def test_roles_are_the_declared_contracts():
-    assert available_roles() == ["attitude_controller", "plant", "position_controller", "trajectory"]
+    assert available_roles() == ["attitude_controller", "motor_mixer", "plant", "position_controller", "state_estimator",
+                                 "trajectory"]
     plant = load_role("plant")
     assert [(v.name, v.unit) for v in plant.inputs] == [
         ("thrust", "N"), ("tau_p", "N.m"), ("tau_q", "N.m"), ("tau_r", "N.m")]

@@ -1,0 +1,100 @@
+"""MotorMixer FMU through fmpy: the plant's inputs back to 1e-12, exact clip, lag, cut, interface."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from uavcosim_fmus.core.mixer import forces_from_commands, relative_rotor_speed
+from uavcosim_fmus.core.params import vehicle
+
+from _fmi import model_description, start, step, values
+
+H = 0.005
+V = vehicle("mambo_flight")
+OUT = ("thrust_out", "tau_p_out", "tau_q_out", "tau_r_out", "cmd1", "cmd2", "cmd3", "cmd4",
+       "f1", "f2", "f3", "f4", "Omega", "saturated")
+
+
+def _mixer(load_fmu, built_fmus, **start_values):
+    return start(load_fmu, built_fmus["MotorMixer"], "mixer", **start_values)
+
+
+def test_below_saturation_the_plant_gets_what_was_asked_to_1e_12(load_fmu, built_fmus):
+    fmu = _mixer(load_fmu, built_fmus)
+    requests = [(0.62, 0.0, 0.0, 0.0), (0.62, 2e-3, -3e-3, 2e-4), (0.4, -1e-3, 1e-3, -1e-4), (0.9, 0.0, 0.0, 5e-4)]
+    for k, (u, tp, tq, tr) in enumerate(requests):
+        step(fmu, k * H, H, thrust=u, tau_p=tp, tau_q=tq, tau_r=tr)
+        got = values(fmu, *OUT)
+        assert got["saturated"] == 0.0
+        for want, name in zip((u, tp, tq, tr), OUT[:4]):
+            assert abs(got[name] - want) <= 1e-12, (name, got[name], want)
+        f = forces_from_commands(u, tp, tq, tr, l=V["l"], d=V["d"])
+        assert [got[f"cmd{i}"] for i in range(1, 5)] == [1530.7 * fi for fi in f]
+        assert got["Omega"] == relative_rotor_speed(tuple(got[f"f{i}"] for i in range(1, 5)), k_f=V["k_f"])
+
+
+def test_hover_command_is_about_237(load_fmu, built_fmus):
+    fmu = _mixer(load_fmu, built_fmus, thrust=V["m"] * V["g"])
+    assert fmu.get("cmd1", "cmd2", "cmd3", "cmd4") == pytest.approx([236.5] * 4, abs=0.5)  # at initialisation
+
+
+def test_saturation_clips_exactly_at_the_limits_and_says_so(load_fmu, built_fmus):
+    fmu = _mixer(load_fmu, built_fmus)
+    step(fmu, 0.0, H, thrust=1.0, tau_p=0.02)
+    got = values(fmu, *OUT)
+    assert got["cmd1"] == got["cmd4"] == 500.0 and 10.0 < got["cmd2"] < 500.0
+    assert got["saturated"] == 1.0 and got["f1"] == 500.0 / 1530.7
+    assert got["thrust_out"] < 1.0 and got["tau_p_out"] < 0.02
+    step(fmu, H, H, thrust=0.0, tau_p=0.0)
+    assert fmu.get("cmd1", "cmd2", "cmd3", "cmd4", "saturated") == [10.0] * 4 + [1.0]
+    step(fmu, 2 * H, H, thrust=0.62)
+    assert fmu.get("saturated") == [0.0]  # per step, not latched
+
+
+def test_motor_enable_below_one_half_cuts_the_motors(load_fmu, built_fmus):
+    fmu = _mixer(load_fmu, built_fmus, motor_tau=0.05)
+    step(fmu, 0.0, H, thrust=0.62, tau_p=1e-3, motor_enable=0.4999)
+    assert fmu.get(*OUT) == [0.0] * len(OUT)
+    step(fmu, H, H, motor_enable=0.5)  # back on: from rest, through the lag
+    f = fmu.get("f1")[0]
+    target = forces_from_commands(0.62, 1e-3, 0, 0, l=V["l"], d=V["d"])[0]
+    a = math.exp(-H / 0.05)
+    assert f == pytest.approx(target * (1 - (1 - a) * 0.05 / H), rel=1e-12)
+
+
+def test_motor_lag_follows_the_exact_solution(load_fmu, built_fmus):
+    tau = 0.03
+    fmu = _mixer(load_fmu, built_fmus, motor_tau=tau, thrust=0.4)
+    assert fmu.get("thrust_out") == pytest.approx([0.4], rel=1e-15)  # rotors at the initial command
+    means = []
+    for k in range(20):
+        step(fmu, k * H, H, thrust=0.8)
+        means.append(fmu.get("thrust_out")[0])
+    # thrust(t) = 0.8 - 0.4 exp(-t/tau): the step means are its averages over [kH, (k+1)H]
+    for k, m in enumerate(means):
+        exact = 0.8 - 0.4 * tau / H * (math.exp(-k * H / tau) - math.exp(-(k + 1) * H / tau))
+        assert m == pytest.approx(exact, rel=1e-12)
+
+
+def test_cmd_max_not_above_cmd_min_fails_initialisation_naming_both(load_fmu, built_fmus):
+    fmu = load_fmu(built_fmus["MotorMixer"], "bad", cmd_min=20.0, cmd_max=20.0)
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    assert "parameter cmd_max must be > cmd_min, got cmd_max = 20.0, cmd_min = 20.0" in fmu.text()
+
+
+def test_interface(built_fmus):
+    md = model_description(built_fmus["MotorMixer"])
+    v = {x.name: x for x in md.modelVariables}
+    assert [n for n, x in v.items() if x.causality == "input"] == ["thrust", "tau_p", "tau_q", "tau_r", "motor_enable"]
+    assert [n for n, x in v.items() if x.causality == "output"] == list(OUT)
+    units = {"thrust": "N", "tau_p": "N.m", "motor_enable": "1", "thrust_out": "N", "tau_r_out": "N.m", "cmd3": "1",
+             "f2": "N", "Omega": "rad/s", "saturated": "1", "cmd_per_newton": "1/N", "motor_tau": "s", "k_f": "N.s2"}
+    assert {n: v[n].unit for n in units} == units
+    assert v["motor_enable"].start == "1.0"
+    assert (v["cmd_per_newton"].start, v["cmd_min"].start, v["cmd_max"].start, v["motor_tau"].start) == ("1530.7", "10.0", "500.0", "0.0")
+    assert float(v["d"].start) == V["d"] and float(v["k_f"].start) == V["k_f"] and float(v["l"].start) == V["l"]
+    for out in md.outputs:  # feedthrough: every output depends on every input
+        assert [d.name for d in out.dependencies] == ["thrust", "tau_p", "tau_q", "tau_r", "motor_enable"]

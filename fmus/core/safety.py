@@ -27,7 +27,6 @@ All inputs in SI: positions m, velocities m/s.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 NONE, GEOFENCE, POSITION_RATE, FLOOR_CONTACT, FLOW_ERROR = 0, 1, 2, 3, 99
 FLAG_NAMES = {GEOFENCE: "geofence", POSITION_RATE: "position rate", FLOOR_CONTACT: "floor contact",
@@ -59,7 +58,7 @@ class Trip:
         return FLAG_NAMES[self.flag]
 
 
-def geofence(x: float, y: float, B: SafetyBounds) -> Optional[str]:
+def geofence(x: float, y: float, B: SafetyBounds) -> str | None:
     """Why flag 1 trips (|x| > x_max or |y| > y_max) or None; x, y in m."""
     if abs(x) > B.x_max:
         return f"|x| = {abs(x):.6g} m > x_max = {B.x_max:g} m"
@@ -68,7 +67,7 @@ def geofence(x: float, y: float, B: SafetyBounds) -> Optional[str]:
     return None
 
 
-def position_rate(vx: float, vy: float, vz: float, B: SafetyBounds) -> Optional[str]:
+def position_rate(vx: float, vy: float, vz: float, B: SafetyBounds) -> str | None:
     """Why flag 2 trips (any |v_i| > rate_max) or None; velocities in m/s."""
     for axis, v in (("vx", vx), ("vy", vy), ("vz", vz)):
         if abs(v) > B.rate_max:
@@ -81,14 +80,14 @@ def has_taken_off(z_true: float, airborne: bool, B: SafetyBounds) -> bool:
     return airborne or z_true > B.takeoff_height
 
 
-def floor_contact(z_true: float, airborne: bool, B: SafetyBounds) -> Optional[str]:
+def floor_contact(z_true: float, airborne: bool, B: SafetyBounds) -> str | None:
     """Why flag 3 trips (airborne and z_true < floor_z) or None; z in m, up."""
     if airborne and z_true < B.floor_z:
         return f"true z = {z_true:.6g} m < floor_z = {B.floor_z:g} m after take-off"
     return None
 
 
-def flow_error(flow_vx: float, flow_vy: float, vx: float, vy: float, B: SafetyBounds) -> Optional[str]:
+def flow_error(flow_vx: float, flow_vy: float, vx: float, vy: float, B: SafetyBounds) -> str | None:
     """Why flag 99 trips (|flow - v| > flow_error_max on x or y) or None; m/s."""
     for axis, flow, v in (("x", flow_vx, vx), ("y", flow_vy, vy)):
         if abs(flow - v) > B.flow_error_max:
@@ -98,7 +97,7 @@ def flow_error(flow_vx: float, flow_vy: float, vx: float, vy: float, B: SafetyBo
 
 
 def check(*, x: float, y: float, vx: float, vy: float, vz: float, z_true: float, flow_vx: float,
-          flow_vy: float, airborne: bool, B: SafetyBounds) -> tuple[Optional[Trip], bool]:
+          flow_vy: float, airborne: bool, B: SafetyBounds) -> tuple[Trip | None, bool]:
     """(the first flag that trips, in the order 1, 2, 3, 99, or None; the take-off latch after
     this sample). ``airborne`` is the latch before it. The take-off test comes first, so a
     sample cannot take off and hit the floor at once (takeoff_height >= floor_z)."""

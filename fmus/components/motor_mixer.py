@@ -1,7 +1,8 @@
 """MotorMixer FMU: thrust and torques -> four saturated (optionally lagged) motors -> what they deliver.
 
 The math is uavcosim_fmus.core.motors (mixer, command map 1530.7 per N, per-motor clip to
-[10, 500], first-order lag solved exactly over the step). Sampled feedthrough: after
+[10, 500] or, with thrust_priority = 1, thrust kept and torques scaled, first-order lag solved
+exactly over the step). Sampled feedthrough: after
 do_step(t, h) every output is a function of the inputs at t (and the lag state), held over
 [t, t + h): thrust_out and tau_*_out go straight to the plant's inputs in the same step
 (Gauss-Seidel). At initialisation the outputs are those of the initial inputs with the rotors
@@ -36,6 +37,9 @@ class MotorMixer(UavComponent):
         self.parameter("cmd_max", CMD_MAX, "1", "Highest motor command (commands above are clipped)", bound=">0")
         self.parameter("motor_tau", 0.0, "s", "Motor time constant of the first-order lag on rotor thrust (0: none)",
                        bound=">=0")
+        self.integer_parameter("thrust_priority", 0, "Saturation rule: 0 clips each motor command on its own (the support "
+                               "package's); 1 keeps the collective thrust and scales the torques down together",
+                               allowed=(0, 1))
         self.input("thrust", 0.0, "N", "Requested collective thrust (from the position controller)")
         for axis, about in zip("pqr", "xyz"):
             self.input(f"tau_{axis}", 0.0, "N.m", f"Requested torque about body {about} (from the attitude controller or fault block)")
@@ -63,7 +67,8 @@ class MotorMixer(UavComponent):
 
     def derive(self) -> None:
         self._P = MotorParams(l=self.l, d=self.d, k_f=self.k_f, cmd_per_newton=self.cmd_per_newton,
-                              cmd_min=self.cmd_min, cmd_max=self.cmd_max, motor_tau=self.motor_tau)
+                              cmd_min=self.cmd_min, cmd_max=self.cmd_max, motor_tau=self.motor_tau,
+                              thrust_priority=bool(self.thrust_priority))
 
     def compute_outputs(self) -> None:
         self._sample(0.0)

@@ -6,9 +6,12 @@ One sample (macro step h, inputs held over it):
    X mixer (:func:`uavcosim_fmus.core.mixer.forces_from_commands`, the paper's Eq 6 inverted).
 2. Command map (MathWorks' Parrot minidrone model): cmd_i = cmd_per_newton * f_i, a
    dimensionless motor command (1530.7 per N: 10 ... 500 is 0.0065 ... 0.327 N per rotor).
-3. Saturation, plain per-motor clipping to [cmd_min, cmd_max], as the support package does it:
-   each rotor is clipped on its own, so a clipped rotor changes the thrust *and* all three torques
-   (no axis is given priority; docs/flight-test.md says what that means in flight).
+3. Saturation to [cmd_min, cmd_max]. Default: plain per-motor clipping, as the support package
+   does it: each rotor is clipped on its own, so a clipped rotor changes the thrust *and* all
+   three torques (no axis is given priority; docs/flight-test.md says what that means in flight).
+   Option ``thrust_priority``: when a command is out of range, keep the collective thrust (itself
+   clipped to what four motors can give) and scale the three torques by one common factor, the
+   largest that fits every motor in range (the torque direction is kept, its size given up).
 4. The commanded rotor thrust f_cmd_i = cmd_i / cmd_per_newton goes through an optional first-order
    motor lag tau f' = f_cmd - f (``motor_tau``; 0 = no lag, the MathWorks model's static map). The
    lag is solved exactly over the step with f_cmd held: with a = exp(-h/tau),
@@ -40,7 +43,8 @@ CMD_MAX = 500.0
 @dataclass(frozen=True, kw_only=True)
 class MotorParams:
     """l [m] arm length, d [m] yaw torque per unit rotor force, k_f [N.s2] rotor thrust
-    coefficient, cmd_per_newton [1/N], cmd_min/cmd_max [1] command limits, motor_tau [s] lag."""
+    coefficient, cmd_per_newton [1/N], cmd_min/cmd_max [1] command limits, motor_tau [s] lag, thrust_priority: the saturation rule
+    (False: plain per-motor clip)."""
 
     l: float
     d: float
@@ -49,6 +53,7 @@ class MotorParams:
     cmd_min: float = CMD_MIN
     cmd_max: float = CMD_MAX
     motor_tau: float = 0.0
+    thrust_priority: bool = False
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,24 @@ def commands(thrust: float, tau_p: float, tau_q: float, tau_r: float, P: MotorPa
     return tuple(k * f for f in forces_from_commands(thrust, tau_p, tau_q, tau_r, l=P.l, d=P.d))
 
 
+def thrust_priority_commands(thrust: float, tau_p: float, tau_q: float, tau_r: float, P: MotorParams) -> tuple:
+    """Commands [1] in range that keep the collective thrust [N] (clipped to 4 cmd_min .. 4 cmd_max
+    in command terms) and the torques' direction, scaled by the largest common factor in [0, 1]
+    that fits every motor. The motor that limits the factor is set to its limit exactly."""
+    k, lo, hi = P.cmd_per_newton, P.cmd_min, P.cmd_max
+    base = saturate(k * thrust / 4.0, lo, hi)
+    spread = tuple(k * f for f in forces_from_commands(0.0, tau_p, tau_q, tau_r, l=P.l, d=P.d))
+    scale, binding = 1.0, None
+    for i, dc in enumerate(spread):
+        room = hi - base if dc > 0.0 else lo - base if dc < 0.0 else None
+        if room is not None and room / dc < scale:
+            scale, binding = room / dc, i
+    cmds = [saturate(base + scale * dc, lo, hi) for dc in spread]  # the clip only absorbs rounding
+    if binding is not None:
+        cmds[binding] = hi if spread[binding] > 0.0 else lo
+    return tuple(cmds)
+
+
 def lag_factor(h: float, motor_tau: float) -> float:
     """a = exp(-h / motor_tau) (0 for no lag, motor_tau = 0): the share of f(t) left after h [s]."""
     return exp(-h / motor_tau) if motor_tau > 0.0 else 0.0
@@ -106,6 +129,8 @@ def motor_sample(thrust: float, tau_p: float, tau_q: float, tau_r: float, *, ena
     raw = commands(thrust, tau_p, tau_q, tau_r, P)
     cmds = tuple(saturate(c, P.cmd_min, P.cmd_max) for c in raw)
     saturated = cmds != raw
+    if saturated and P.thrust_priority:
+        cmds = thrust_priority_commands(thrust, tau_p, tau_q, tau_r, P)
     k = P.cmd_per_newton
     targets = tuple(c / k for c in cmds)
     if h > 0.0 and P.motor_tau > 0.0:

@@ -131,3 +131,31 @@ def test_omega_is_the_plants():
     plant_forces = mixer.forces_from_commands(out.thrust, *out.torques, l=V["l"], d=V["d"])
     assert out.Omega == pytest.approx(mixer.relative_rotor_speed(plant_forces, k_f=V["k_f"]), rel=1e-9, abs=1e-9)
     assert out.Omega == mixer.relative_rotor_speed(out.forces, k_f=V["k_f"])
+
+
+PRIORITY = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], thrust_priority=True)
+
+
+@pytest.mark.parametrize("req", [(1.0, 0.02, 0.0, 0.0), (0.62, 0.01, -0.012, 3e-4), (0.3, -0.01, 0.006, -5e-4),
+                                 (1.2, 0.0, 0.0, 1e-3)])
+def test_thrust_priority_keeps_the_thrust_and_the_torque_direction(req):
+    assert sample(*req).saturated  # each request saturates
+    out = sample(*req, params=PRIORITY)
+    assert out.saturated
+    assert out.thrust == pytest.approx(req[0], abs=1e-12)  # feasible thrust: kept
+    assert min(out.commands) >= 10.0 and max(out.commands) <= 500.0
+    assert 500.0 in out.commands or 10.0 in out.commands  # the binding motor exactly at its limit
+    scale = [t / r for t, r in zip(out.torques, req[1:]) if r != 0.0]
+    assert 0.0 < scale[0] < 1.0 and scale == pytest.approx([scale[0]] * len(scale), rel=1e-9)
+
+
+def test_thrust_priority_with_infeasible_thrust_clips_the_thrust_and_drops_the_torques():
+    out = sample(2.0, 0.001, params=PRIORITY)
+    assert out.commands == (500.0,) * 4 and out.torques == (0.0, 0.0, 0.0) and out.saturated
+    low = sample(0.0, 0.001, params=PRIORITY)
+    assert low.commands == (10.0,) * 4
+
+
+def test_thrust_priority_below_saturation_is_the_plain_mixer():
+    req = (0.62, 2e-3, -3e-3, 2e-4)
+    assert sample(*req, params=PRIORITY) == sample(*req)

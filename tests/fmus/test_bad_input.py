@@ -177,7 +177,7 @@ DECLARED_BOUNDS = {
     "ReferenceTrajectory": {f"{a}_move_duration": ">= 0" for a in ("x", "y", "z", "psi")},
     "FaultBlock": {"n_events": "0..4"},
     "MotorMixer": {**dict.fromkeys(("l", "d", "k_f", "cmd_per_newton", "cmd_max"), "> 0"),
-                   **dict.fromkeys(("cmd_min", "motor_tau"), ">= 0")},
+                   **dict.fromkeys(("cmd_min", "motor_tau"), ">= 0"), "thrust_priority": "0..1"},
     "FlightSafety": {**dict.fromkeys(("x_max", "y_max", "rate_max", "flow_error_max"), "> 0"), "stop_on_crash": "0..1"},
 }
 

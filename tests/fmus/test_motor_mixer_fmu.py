@@ -53,6 +53,15 @@ def test_saturation_clips_exactly_at_the_limits_and_says_so(load_fmu, built_fmus
     assert fmu.get("saturated") == [0.0]  # per step, not latched
 
 
+def test_thrust_priority_keeps_the_thrust_when_a_torque_saturates(load_fmu, built_fmus):
+    fmu = start(load_fmu, built_fmus["MotorMixer"], "priority", integers={"thrust_priority": 1})
+    step(fmu, 0.0, H, thrust=1.0, tau_p=0.02, tau_q=0.0, tau_r=0.0)
+    got = values(fmu, *OUT)
+    assert got["saturated"] == 1.0 and got["cmd1"] == 500.0 and got["cmd4"] == pytest.approx(500.0, abs=1e-9)
+    assert got["thrust_out"] == pytest.approx(1.0, abs=1e-12) and 0.0 < got["tau_p_out"] < 0.02
+    assert abs(got["tau_q_out"]) < 1e-15 and abs(got["tau_r_out"]) < 1e-15
+
+
 def test_motor_enable_below_one_half_cuts_the_motors(load_fmu, built_fmus):
     fmu = _mixer(load_fmu, built_fmus, motor_tau=0.05)
     step(fmu, 0.0, H, thrust=0.62, tau_p=1e-3, motor_enable=0.4999)
@@ -95,6 +104,7 @@ def test_interface(built_fmus):
     assert {n: v[n].unit for n in units} == units
     assert v["motor_enable"].start == "1.0"
     assert (v["cmd_per_newton"].start, v["cmd_min"].start, v["cmd_max"].start, v["motor_tau"].start) == ("1530.7", "10.0", "500.0", "0.0")
+    assert v["thrust_priority"].type == "Integer" and v["thrust_priority"].start == "0"  # plain clip by default
     assert float(v["d"].start) == V["d"] and float(v["k_f"].start) == V["k_f"] and float(v["l"].start) == V["l"]
     for out in md.outputs:  # feedthrough: every output depends on every input
         assert [d.name for d in out.dependencies] == ["thrust", "tau_p", "tau_q", "tau_r", "motor_enable"]

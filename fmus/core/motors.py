@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from math import exp
+from typing import NamedTuple
 
 from .mixer import commands_from_forces, forces_from_commands, relative_rotor_speed
 
@@ -56,8 +57,7 @@ class MotorParams:
     thrust_priority: bool = False
 
 
-@dataclass(frozen=True)
-class MotorOutput:
+class MotorOutput(NamedTuple):  # a NamedTuple: built once per step, cheaper than a frozen dataclass
     """One sample: commands [1], delivered (step-mean) rotor forces f [N], delivered thrust [N] and
     torques (tau_p, tau_q, tau_r) [N.m], Omega [rad/s], saturated (any command clipped), and
     state: the rotor forces at the end of the step (the lag's state) [N]."""
@@ -126,17 +126,18 @@ def motor_sample(thrust: float, tau_p: float, tau_q: float, tau_r: float, *, ena
     """
     if not enable:
         return MotorOutput(OFF, OFF, 0.0, (0.0, 0.0, 0.0), 0.0, False, OFF)
-    raw = commands(thrust, tau_p, tau_q, tau_r, P)
-    cmds = tuple(saturate(c, P.cmd_min, P.cmd_max) for c in raw)
+    # List comprehensions, not tuple(generator): this runs once per macro step.
+    k, lo, hi = P.cmd_per_newton, P.cmd_min, P.cmd_max
+    raw = tuple([k * f for f in forces_from_commands(thrust, tau_p, tau_q, tau_r, l=P.l, d=P.d)])
+    cmds = tuple([lo if c < lo else hi if c > hi else c for c in raw])  # saturate(), inlined
     saturated = cmds != raw
     if saturated and P.thrust_priority:
         cmds = thrust_priority_commands(thrust, tau_p, tau_q, tau_r, P)
-    k = P.cmd_per_newton
-    targets = tuple(c / k for c in cmds)
+    targets = tuple([c / k for c in cmds])
     if h > 0.0 and P.motor_tau > 0.0:
         lagged = [lag_step(f0, fc, h, P.motor_tau) for f0, fc in zip(state, targets)]
-        forces = tuple(m for m, _ in lagged)
-        end = tuple(e for _, e in lagged)
+        forces = tuple([m for m, _ in lagged])
+        end = tuple([e for _, e in lagged])
     else:
         forces = end = targets
     u, tp, tq, tr = commands_from_forces(forces, l=P.l, d=P.d)

@@ -89,3 +89,18 @@ def test_interface(built_fmus):
         "x_max": 1.5, "y_max": 1.5, "rate_max": 3.0, "floor_z": 0.0, "takeoff_height": 0.1, "flow_error_max": 6.0}
     deps = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
     assert deps["crash_flag"] == deps["motor_enable"] == ["x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy"]
+
+
+def test_a_latched_flag_is_part_of_the_fmu_state(load_fmu, built_fmus):
+    """Saved after a crash (stop_on_crash = 0), restored into a fresh instance: still raised."""
+    a = _safety(load_fmu, built_fmus)
+    step(a, 0.0, H, **{**CALM, "z_true": 0.5})
+    step(a, H, H, vy=-3.5)
+    assert a.get("crash_flag", "motor_enable") == [2.0, 0.0]
+    saved = a.slave.serializeFMUstate(a.slave.getFMUstate())
+    b = _safety(load_fmu, built_fmus)
+    state = b.slave.deSerializeFMUstate(saved)
+    b.slave.setFMUstate(state)
+    b.slave.freeFMUstate(state)
+    step(b, 2 * H, H, **CALM)
+    assert b.get("crash_flag", "motor_enable") == [2.0, 0.0]

@@ -74,7 +74,7 @@ REFERENCE_RUNS = {
                                 plot=("tau_p", "p_ref", "k_r_eff", "delta_eff")),
     "FaultBlock": ReferenceRun(3.0, {"u": 1.0}, {"n_events": 2, "t1": 1.0, "k1": 0.5, "t2": 2.0, "b2": 0.1}, plot=("y",)),
     # a roll torque that drives rotors 1 and 4 past cmd_max: the clip costs thrust and torque
-    "MotorMixer": ReferenceRun(0.5, {"thrust": 1.0, "tau_p": 0.02}, {"motor_tau": 0.02},
+    "MotorMixer": ReferenceRun(0.5, {"thrust": 1.0, "tau_p": 0.02},
                                plot=("cmd1", "cmd2", "thrust_out", "tau_p_out", "saturated")),
     # |x| beyond the 1.5 m geofence from the first step; the run goes on (stop_on_crash = 0)
     "FlightSafety": ReferenceRun(0.5, {"x": 1.6, "z_true": 0.5}, {"stop_on_crash": 0},

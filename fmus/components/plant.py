@@ -3,7 +3,10 @@
 Communication-step semantics: inputs (thrust, torques) are held over [t, t + h]; the rotor forces
 and Omega follow from them through the mixer and are constant over the step. After do_step(t, h)
 the pose/rate outputs are the state at t + h and f1..f4, Omega those of the step just taken, so no
-output depends on the inputs set at the same instant (ModelStructure dependencies="").
+output depends on the inputs set at the same instant (ModelStructure dependencies=""). acc_x/y/z
+are the specific force of the state at t + h with the thrust of the step just taken (what an
+accelerometer sampled at t + h reads while that thrust still acts); at initialisation, like
+f1..f4, they use the thrust set before initialisation.
 """
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ from .base import UavComponent
 from ..core import params
 from ..core.attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
 from ..core.mixer import forces_from_commands, relative_rotor_speed
-from ..core.plant import STATE_NAMES, PlantParams, integrate
+from ..core.plant import STATE_NAMES, PlantParams, integrate, specific_force
 from ..core.rotations import EulerSingularityError, check_not_singular
 
 STATE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("rad",) * 3 + ("rad/s",) * 3
@@ -73,6 +76,10 @@ class QuadrotorPlant(UavComponent):
         self.output("Omega", 0.0, "rad/s", "Relative rotor speed Omega1 - Omega2 + Omega3 - Omega4 over the last step (Eq 4)", depends_on=())
         for i in range(1, 5):
             self.output(f"f{i}", 0.0, "N", f"Force of rotor {i} over the last step (mixer inverse, Eq 6)", depends_on=())
+        for axis in "xyz":
+            self.output(f"acc_{axis}", 0.0, "m/s2", f"Specific force along body {axis} at the end of the step, "
+                        "(u/m) e3 - (k_t/m) J1^T v with u held over the step: what an ideal accelerometer "
+                        "reads (hovering level: 0, 0, g)", depends_on=())
         self._state = (0.0,) * 12
         self._P = None
 
@@ -96,8 +103,8 @@ class QuadrotorPlant(UavComponent):
 
     def compute_outputs(self) -> None:
         self._state = tuple(float(getattr(self, f"{n}0")) for n in STATE_NAMES)
-        self._publish_state()
         self._apply_inputs()
+        self._publish_state()
 
     def _apply_inputs(self) -> tuple:
         tau = (self.tau_p, self.tau_q, self.tau_r)
@@ -107,8 +114,10 @@ class QuadrotorPlant(UavComponent):
         return tau
 
     def _publish_state(self) -> None:
+        """The state outputs and the specific force of the state with the thrust of the step."""
         (self.x, self.y, self.z, self.vx, self.vy, self.vz,
          self.phi, self.theta, self.psi, self.p, self.q, self.r) = self._state
+        self.acc_x, self.acc_y, self.acc_z = specific_force(self._state, self.thrust, self._P)
 
     def step(self, t: float, h: float) -> None:
         tau = self._apply_inputs()

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from math import ceil, cos, sin
 
 from .attitude_model import DISTURBANCE_FREQUENCY, DISTURBANCE_WEIGHTS
-from .rotations import check_not_singular
+from .rotations import body_to_inertial, check_not_singular
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")
 
@@ -98,3 +98,17 @@ def integrate(state: tuple, t: float, step: float, max_substep: float, thrust: f
     for i in range(n):
         state = rk4_step(state, t + i * h, h, thrust, tau, Omega, P)
     return state
+
+
+def specific_force(state: tuple, thrust: float, P: PlantParams) -> tuple:
+    """What an ideal accelerometer reads (m/s2, body axes x y z): the specific force
+    (u/m) e3 - (k_t/m) J1^T eta1', i.e. J1^T (eta1'' + g e3), gravity being no force on the proof
+    mass. Hovering level (u = m g, at rest) it is (0, 0, g): body z is up (FLU), so the reading is +g.
+    """
+    R = body_to_inertial(state[6], state[7], state[8])
+    vx, vy, vz = state[3], state[4], state[5]
+    kt = P.k_t / P.m
+    # J1^T v: the columns of J1 dotted with v
+    return (-kt * (R[0][0] * vx + R[1][0] * vy + R[2][0] * vz),
+            -kt * (R[0][1] * vx + R[1][1] * vy + R[2][1] * vz),
+            thrust / P.m - kt * (R[0][2] * vx + R[1][2] * vy + R[2][2] * vz))

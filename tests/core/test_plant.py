@@ -93,3 +93,42 @@ def test_singular_attitude_raises():
     s = (0.0,) * 7 + (math.pi / 2,) + (0.0,) * 4
     with pytest.raises(rotations.EulerSingularityError):
         plant.state_derivative(s, 0.0, 0.6, (0, 0, 0), 0.0, params())
+
+
+# ------------------------------------------------------------------ specific force (accelerometer truth)
+def test_specific_force_hovering_level_is_plus_g_on_body_z():
+    P = params(delta=0.0)
+    assert plant.specific_force((0.0,) * 12, P.m * P.g, P) == (0.0, 0.0, P.g)
+
+
+def test_specific_force_in_a_tilted_hover_is_thrust_over_m_along_body_z():
+    """Tilted and at rest the proof mass feels only the thrust: (0, 0, u/m) whatever the attitude;
+    its inertial direction J1 e3 is what tilts, which the reference check below covers."""
+    P = params(delta=0.0)
+    phi, theta, psi = 0.3, -0.2, 1.1
+    u = P.m * P.g / (math.cos(phi) * math.cos(theta))  # vertical balance
+    state = (1.0, 2.0, 3.0, 0.0, 0.0, 0.0, phi, theta, psi, 0.0, 0.0, 0.0)
+    f = plant.specific_force(state, u, P)
+    assert f[0] == 0.0 and f[1] == 0.0 and f[2] == pytest.approx(u / P.m, rel=1e-15)
+    R = np.array(rotations.body_to_inertial(phi, theta, psi))
+    assert (R @ np.array(f))[2] == pytest.approx(P.g, rel=1e-14)  # the vertical part carries the weight
+
+
+def test_specific_force_is_body_acceleration_plus_gravity_with_drag():
+    """f = J1^T (eta1'' + g e3), eta1'' from the independent transcription, with drag k_t > 0."""
+    rng = random.Random(11)
+    P = params(k_t=0.05, delta=0.0)
+    for _ in range(200):
+        state = tuple(rng.uniform(-2, 2) for _ in range(6)) + (rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3),
+                                                                 rng.uniform(-3, 3)) + (0.0,) * 3
+        thrust = rng.uniform(0, 1.5)
+        acc = reference_derivative(state, 0.0, thrust, (0, 0, 0), 0.0, P)[3:6]
+        R = np.array(rotations.body_to_inertial(*state[6:9]))
+        expected = R.T @ (acc + np.array([0, 0, P.g]))
+        np.testing.assert_allclose(plant.specific_force(state, thrust, P), expected, rtol=1e-12, atol=1e-13)
+
+
+def test_specific_force_drag_term_opposes_body_velocity():
+    P = params(k_t=0.1, delta=0.0)
+    state = (0.0,) * 3 + (2.0, 0.0, 0.0) + (0.0,) * 6  # level, moving along +x at 2 m/s, no thrust
+    assert plant.specific_force(state, 0.0, P) == pytest.approx((-0.1 / P.m * 2.0, 0.0, 0.0), abs=1e-15)

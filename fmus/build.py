@@ -63,6 +63,9 @@ COMPONENTS: dict[str, str] = {
     "FaultBlock": "uavcosim_fmus.components.fault_block:FaultBlock",
     "MotorMixer": "uavcosim_fmus.components.motor_mixer:MotorMixer",
     "FlightSafety": "uavcosim_fmus.components.flight_safety:FlightSafety",
+    "MamboSensors": "uavcosim_fmus.components.sensors:MamboSensors",
+    "StateEstimator": "uavcosim_fmus.components.estimator:StateEstimator",
+    "StatePassThrough": "uavcosim_fmus.components.state_pass_through:StatePassThrough",
 }
 
 PACKAGE = bundle.PACKAGE

@@ -29,6 +29,7 @@ SYMBOLS: dict[str, dict[str, int]] = {
     "cd": {"cd": 1},
     "rad": {"rad": 1},
     "N": {"kg": 1, "m": 1, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2},  # pressure (MamboSensors)
 }
 
 _FACTOR = re.compile(r"([A-Za-z]+)([1-9][0-9]*)?")
@@ -53,6 +54,8 @@ UNITS: dict[str, dict[str, int]] = {
     "N.m.s": {"kg": 1, "m": 2, "s": -1},  # rotational drag coefficient
     "N.s2": {"kg": 1, "m": 1},            # k_f: thrust per (rad/s)^2, written without the rad
     "1/N": {"kg": -1, "m": -1, "s": 2},   # MotorMixer cmd_per_newton: motor command per newton
+    "Pa": {"kg": 1, "m": -1, "s": -2},    # static pressure (MamboSensors)
+    "Pa/m": {"kg": 1, "m": -2, "s": -2},  # pressure gradient with altitude
     "kg2.m4": {"kg": 2, "m": 4},          # adaptation gains (CAS/NAS)
     "kg2.m4.s": {"kg": 2, "m": 4, "s": 1},
     "kg2.m4.s2": {"kg": 2, "m": 4, "s": 2},

@@ -58,6 +58,12 @@ EXCITING_INPUTS = {
     # inside every bound even at 1.5 x (no flag: a flag would end the run); fence_margin moves
     "FlightSafety": {"x": 0.6, "y": -0.4, "vx": 0.3, "vy": 0.2, "vz": -0.1, "z_true": 0.5, "flow_vx": 0.4, "flow_vy": 0.1},
     "ReferenceTrajectory": {},
+    "MamboSensors": {"z": 1.0, "vx": 0.3, "vy": -0.2, "phi": 0.05, "theta": -0.04, "psi": 0.3, "p": 0.1, "q": -0.2,
+                     "r": 0.05, "acc_x": 0.1, "acc_y": -0.2, "acc_z": 9.8},
+    "StateEstimator": {"gyro_p": 0.01, "gyro_q": -0.02, "gyro_r": 0.005, "accel_x": 0.2, "accel_y": 0.1, "accel_z": 9.4,
+                       "sonar_alt": 1.0, "pressure": 101258.9, "flow_vx": 0.2, "flow_vy": -0.1},
+    "StatePassThrough": {f"{n}_true": v for n, v in zip(("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r"),
+                                                        (0.1, -0.2, 1.0, 0.3, -0.1, 0.05, 0.02, -0.03, 0.4, 0.01, -0.02, 0.03))},
 }
 
 

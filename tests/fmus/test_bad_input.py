@@ -179,6 +179,16 @@ DECLARED_BOUNDS = {
     "MotorMixer": {**dict.fromkeys(("l", "d", "k_f", "cmd_per_newton", "cmd_max"), "> 0"),
                    **dict.fromkeys(("cmd_min", "motor_tau"), ">= 0"), "thrust_priority": "0..1"},
     "FlightSafety": {**dict.fromkeys(("x_max", "y_max", "rate_max", "flow_error_max"), "> 0"), "stop_on_crash": "0..1"},
+    "MamboSensors": {"seed": "0..2147483647", "noise_scale": ">= 0", "accel_limit": "> 0", "gyro_limit": "> 0",
+                     **{f"{k}_scale_{a}": "> 0" for k, axes in (("accel", "xyz"), ("gyro", "pqr")) for a in axes},
+                     **{f"{k}_sigma_{a}": ">= 0" for k, axes in (("accel", "xyz"), ("gyro", "pqr")) for a in axes},
+                     **dict.fromkeys(("sonar_floor", "sonar_sigma", "pressure_gradient", "pressure_sigma", "flow_sigma",
+                                      "flow_rate"), ">= 0"), "pressure_p0": "> 0"},
+    "StateEstimator": {**{f"{k}_scale_{a}": "> 0" for k, axes in (("accel", "xyz"), ("gyro", "pqr")) for a in axes},
+                       **dict.fromkeys(("g", "fir_cutoff", "alt_r", "vel_r"), "> 0"),
+                       **dict.fromkeys(("att_blend", "att_gate", "alt_q", "alt_p0", "alt_gate_innovation", "vel_q",
+                                        "vel_p0", "vel_gate_innovation", "vel_gate_angle", "vel_gate_rate"), ">= 0")},
+    "StatePassThrough": {},
 }
 
 

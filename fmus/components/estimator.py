@@ -11,9 +11,9 @@ they connect to ``plant.x``.
 """
 from __future__ import annotations
 
-from .base import UavComponent
 from ..core import estimator as E
 from ..core.plant import STATE_NAMES
+from .base import UavComponent
 from .plant import STATE_TEXT, STATE_UNITS
 from .sensors import IMU_AXES, SENSOR_OUTPUTS
 

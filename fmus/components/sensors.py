@@ -17,9 +17,9 @@ t >= the next sample time (the real sensor runs at about 60 Hz); 0 samples it ev
 """
 from __future__ import annotations
 
-from .base import UavComponent
 from ..core import sensors as S
 from ..core.plant import STATE_NAMES
+from .base import UavComponent
 from .plant import STATE_TEXT, STATE_UNITS
 
 SENSOR_OUTPUTS = (  # name, unit, description

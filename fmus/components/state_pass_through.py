@@ -4,8 +4,8 @@ the plant's names x ... r; feedthrough: after do_step(t, h) each output equals i
 and at initialisation the input set then."""
 from __future__ import annotations
 
-from .base import UavComponent
 from ..core.plant import STATE_NAMES
+from .base import UavComponent
 from .plant import STATE_TEXT, STATE_UNITS
 
 

@@ -259,3 +259,21 @@ def test_disturbance_uses_absolute_time(built_fmus, fmu_instances):
     fmu.slave.doStep(t0, h)
     # p(h) = delta h (1 - k h/2 + ...), k = k_r/Ix = 292 1/s: 1.5e-4 below delta h.
     assert fmu.get("p")[0] == pytest.approx(0.2 * h, rel=3e-4)
+
+
+def test_accelerometer_outputs_are_the_body_specific_force(plant):
+    """Hovering level: (0, 0, g). Tilted at rest with drag: J1^T ((u/m) J1 e3 - (k_t/m) v) at the
+    end of the step, from the definitions (numpy), with the thrust of that step."""
+    fmu = plant("hover_acc", m=M, g=G, delta=0.0, thrust=M * G)
+    run(fmu, 0.0, STEP, 10)
+    assert fmu.get("acc_x", "acc_y", "acc_z") == pytest.approx([0.0, 0.0, G], abs=1e-15)
+
+    k_t, thrust = 0.05, 0.7
+    fmu = plant("tilted_acc", m=M, g=G, delta=0.0, k_t=k_t, phi0=0.2, theta0=-0.1, psi0=0.5, vx0=1.0, vz0=-0.5,
+                thrust=thrust)
+    run(fmu, 0.0, STEP, 3)
+    got = values(fmu, *STATES, "acc_x", "acc_y", "acc_z")
+    R = J1(got["phi"], got["theta"], got["psi"])
+    v = np.array([got["vx"], got["vy"], got["vz"]])
+    expected = R.T @ (thrust / M * R @ np.array([0.0, 0.0, 1.0]) - k_t / M * v)
+    np.testing.assert_allclose([got["acc_x"], got["acc_y"], got["acc_z"]], expected, rtol=1e-13, atol=1e-15)

@@ -7,7 +7,8 @@ core.sensors (gyro p q r [rad/s], accel x y z [m/s2], sonar [m], pressure [Pa, u
 
 1. Calibration: subtract the biases, undo the scale factors: (reading - bias) / scale.
 2. Accelerometers through a 5th-order FIR low-pass (Hamming-windowed sinc, normalised cut-off 0.1
-   of Nyquist, DC gain 1: MATLAB's fir1(5, 0.1)).
+   of Nyquist, DC gain 1: MATLAB's fir1(5, 0.1)); its history starts at the at-rest reading
+   (0, 0, g).
 3. Attitude: the Euler angles integrated from the calibrated gyro through J2 (forward Euler);
    while | |a| - g | <= gate g, phi and theta are blended (1 - w) integrated + w accelerometer
    (w = 0.001). The accelerometer angles in FLU (at rest a = g (-s(theta), s(phi) c(theta),
@@ -115,7 +116,7 @@ def fir_push(history: tuple, sample: tuple, taps: tuple) -> tuple:
 
 
 def fir_fill(sample: tuple, taps: tuple) -> tuple:
-    """A history as if ``sample`` had always been read (no start-up transient)."""
+    """A history as if ``sample`` had always been read."""
     return sample * len(taps)
 
 
@@ -149,14 +150,17 @@ def estimate_step(state: tuple, fir_history: tuple, readings: tuple, h: float, P
     """One sample: (new state, new FIR history, outputs, flags).
 
     ``readings``: gyro p q r, accel x y z, sonar, pressure, flow vx vy (core.sensors.sample order).
-    ``fir_history``: () before the first sample (then filled with it). ``outputs``: the plant's
+    ``fir_history``: () before the first sample: then as if the vehicle had been at rest and level,
+    reading (0, 0, g), as the initial estimate assumes (not the first sample: in a co-simulation
+    that is often taken before the thrust acts, and it would feed a free fall to the altitude
+    filter for the FIR's length). ``outputs``: the plant's
     x y z vx vy vz phi theta psi p q r. ``flags``: (attitude blended, sonar used, flow used) 0/1.
     """
     x, y, z, vx, vy, vz, phi, theta, psi, a11, a12, a22, pvx, pvy = state
     p, q, r = calibrate(readings[0:3], P.gyro_bias, P.gyro_scale)
     acc = calibrate(readings[3:6], P.accel_bias, P.accel_scale)
     if not fir_history:
-        fir_history = fir_fill(acc, P.fir)
+        fir_history = fir_fill((0.0, 0.0, P.g), P.fir)
     fir_history, a = fir_push(fir_history, acc, P.fir)
     g = P.g
 

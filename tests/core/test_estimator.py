@@ -224,3 +224,13 @@ def test_zero_noise_zero_bias_estimate_tracks_a_manoeuvre(gain, bounds):
     flags = [f for t, _, f in rows if t > 2.0]
     assert {f[0] for f in flags} == {0.0, 1.0}  # the accelerometer gate opened and closed
     assert all(f[2] == 1.0 for f in flags)  # flow used throughout (angles, rates within the gates)
+
+
+def test_the_fir_starts_from_the_at_rest_reading_not_the_first_sample():
+    """In a co-simulation the first sample is often taken before any thrust acts (a free-fall
+    reading of 0): only the first tap's share of it reaches the altitude filter."""
+    P = E.EstimatorParams(accel_bias=(0.0,) * 3, gyro_bias=(0.0,) * 3, accel_scale=(1.0,) * 3, gyro_scale=(1.0,) * 3)
+    _, history, out, _ = E.estimate_step(E.initial_state(z0=0.0), (), (0.0,) * 6 + (0.44, 0.0, 0.0, 0.0), H, P)
+    taps = E.fir_lowpass(5, 0.1)
+    assert out[5] == pytest.approx(-H * P.g * taps[0], rel=1e-12)  # vz after one step
+    assert history == (0.0, 0.0, 0.0) + (0.0, 0.0, P.g) * 5

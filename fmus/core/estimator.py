@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from math import asin, atan2, cos, pi, sin, sqrt
+from operator import mul
 
 from .rotations import body_to_inertial
 from .sensors import ACCEL_BIAS, ACCEL_SCALE, GYRO_BIAS, GYRO_SCALE
@@ -109,10 +110,8 @@ def fir_push(history: tuple, sample: tuple, taps: tuple) -> tuple:
     """Push a 3-vector ``sample`` into ``history`` (the last len(taps) samples, newest first,
     flattened: 3 floats each); return (new history, filtered 3-vector)."""
     history = sample + history[:-3]
-    n = len(taps)
-    return history, (sum(taps[k] * history[3 * k] for k in range(n)),
-                     sum(taps[k] * history[3 * k + 1] for k in range(n)),
-                     sum(taps[k] * history[3 * k + 2] for k in range(n)))
+    return history, (sum(map(mul, taps, history[0::3])), sum(map(mul, taps, history[1::3])),
+                     sum(map(mul, taps, history[2::3])))
 
 
 def fir_fill(sample: tuple, taps: tuple) -> tuple:

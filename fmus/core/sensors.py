@@ -15,7 +15,7 @@ numbers in NED/FRD; each is applied per axis of our frame (docs/flight-test.md, 
 
 Noise: a generator of our own (SplitMix64, state one int < 2^64) so that a run is reproducible
 bit for bit for a given seed and the generator state can be saved and restored with the FMU state.
-Gaussians by Box-Muller, two per pair of draws. Standard library only; plain floats.
+Gaussians by Box-Muller, two per draw. Standard library only; plain floats.
 """
 from __future__ import annotations
 
@@ -26,7 +26,7 @@ from .rotations import body_to_inertial
 
 MASK64 = (1 << 64) - 1
 _GOLDEN = 0x9E3779B97F4A7C15
-_TWO_POW_M53 = 1.0 / (1 << 53)
+_TWO_POW_M32 = 1.0 / (1 << 32)
 
 # MathWorks' sensorsVars.m, stated in FRD; converted to FLU by flu_from_frd below.
 SAMPLE_TIME = 0.005  # s: the model's sample time, at which the noise powers were stated
@@ -86,16 +86,21 @@ def splitmix64(state: int) -> tuple[int, int]:
 def gaussians(state: int, count: int) -> tuple[int, list]:
     """``count`` (even) independent N(0, 1) samples and the new generator state (Box-Muller).
 
-    u1 in (0, 1] (so log(u1) is finite), u2 in [0, 1), each from the top 53 bits of one draw.
+    One SplitMix64 draw per pair: its high 32 bits give u1 in (0, 1] (so log(u1) is finite; the
+    largest |sample| is sqrt(-2 ln 2^-32) = 6.66), its low 32 bits u2 in [0, 1). SplitMix64 is
+    inlined: this is the sensors' hot path.
     """
     out = []
+    append = out.append
     for _ in range(count // 2):
-        state, a = splitmix64(state)
-        state, b = splitmix64(state)
-        radius = sqrt(-2.0 * log(((a >> 11) + 1) * _TWO_POW_M53))
-        angle = tau * ((b >> 11) * _TWO_POW_M53)
-        out.append(radius * cos(angle))
-        out.append(radius * sin(angle))
+        state = (state + _GOLDEN) & MASK64
+        z = ((state ^ (state >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & MASK64
+        z ^= z >> 31
+        radius = sqrt(-2.0 * log(((z >> 32) + 1) * _TWO_POW_M32))
+        angle = tau * ((z & 0xFFFFFFFF) * _TWO_POW_M32)
+        append(radius * cos(angle))
+        append(radius * sin(angle))
     return state, out
 
 

@@ -11,8 +11,11 @@ they connect to ``plant.x``.
 """
 from __future__ import annotations
 
+from math import isfinite
+
 from ..core import estimator as E
 from ..core.plant import STATE_NAMES
+from ..core.rotations import EulerSingularityError
 from .base import UavComponent
 from .plant import STATE_TEXT, STATE_UNITS
 from .sensors import IMU_AXES, SENSOR_OUTPUTS
@@ -119,7 +122,14 @@ class StateEstimator(UavComponent):
     def step(self, t: float, h: float) -> None:
         readings = (self.gyro_p, self.gyro_q, self.gyro_r, self.accel_x, self.accel_y, self.accel_z,
                     self.sonar_alt, self.pressure, self.flow_vx, self.flow_vy)
-        self._state, self._fir, out, flags = E.estimate_step(self._state, self._fir, readings, h, self._P)
+        try:
+            self._state, self._fir, out, flags = E.estimate_step(self._state, self._fir, readings, h, self._P)
+        except EulerSingularityError as exc:
+            self.fail(f"the estimate at t = {t!r} s: {exc}")
+        if not isfinite(sum(out)):  # one check on the hot path; the message names the culprits
+            bad = ", ".join(f"{n} = {v!r}" for n, v in zip(STATE_NAMES, out) if not isfinite(v))
+            self.fail(f"the estimate diverged in the step from t = {t!r} s ({bad}); readings: "
+                      + ", ".join(f"{n} = {v:.6g}" for (n, *_), v in zip(SENSOR_OUTPUTS, readings)))
         (self.x, self.y, self.z, self.vx, self.vy, self.vz,
          self.phi, self.theta, self.psi, self.p, self.q, self.r) = out
         self.att_update, self.alt_update, self.flow_update = flags

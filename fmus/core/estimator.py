@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from math import asin, atan2, cos, pi, sin, sqrt
 from operator import mul
 
-from .rotations import body_to_inertial
+from .rotations import body_to_inertial, check_not_singular
 from .sensors import ACCEL_BIAS, ACCEL_SCALE, GYRO_BIAS, GYRO_SCALE
 
 FIR_ORDER = 5
@@ -149,6 +149,7 @@ def estimate_step(state: tuple, fir_history: tuple, readings: tuple, h: float, P
     """One sample: (new state, new FIR history, outputs, flags).
 
     ``readings``: gyro p q r, accel x y z, sonar, pressure, flow vx vy (core.sensors.sample order).
+    Raises rotations.EulerSingularityError if the estimated theta is at +-pi/2 (J2 undefined).
     ``fir_history``: () before the first sample: then as if the vehicle had been at rest and level,
     reading (0, 0, g), as the initial estimate assumes (not the first sample: in a co-simulation
     that is often taken before the thrust acts, and it would feed a free fall to the altitude
@@ -164,7 +165,7 @@ def estimate_step(state: tuple, fir_history: tuple, readings: tuple, h: float, P
     g = P.g
 
     # attitude: gyro through J2, then the accelerometer blend when |a| ~ g
-    sf, cf, ct = sin(phi), cos(phi), cos(theta)
+    sf, cf, ct = sin(phi), cos(phi), check_not_singular(theta)
     w = (sf * q + cf * r) / ct
     phi += h * (p + sin(theta) * w)
     theta += h * (cf * q - sf * r)

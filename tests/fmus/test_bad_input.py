@@ -57,6 +57,12 @@ def failing_init(load_fmu, path, instance, **start):
     ("QuadrotorPlant", "dt_internal", 0.0, "parameter dt_internal must be a finite number > 0, got 0.0"),
     ("QuadrotorPlant", "delta", math.nan, "delta is not finite: nan"),
     ("ReferenceTrajectory", "x_move_duration", -1.0, "parameter x_move_duration must be a finite number >= 0, got -1.0"),
+    ("MamboSensors", "accel_limit", 0.0, "parameter accel_limit must be a finite number > 0, got 0.0"),
+    ("MamboSensors", "noise_scale", -1.0, "parameter noise_scale must be a finite number >= 0, got -1.0"),
+    ("MamboSensors", "flow_rotation_gain", math.nan, "flow_rotation_gain is not finite: nan"),
+    ("StateEstimator", "fir_cutoff", 1.0, "parameter fir_cutoff must be in (0, 1) (a fraction of the Nyquist frequency), got 1.0"),
+    ("StateEstimator", "alt_r", 0.0, "parameter alt_r must be a finite number > 0, got 0.0"),
+    ("StateEstimator", "z0", math.nan, "z0 is not finite: nan"),
 ])
 def test_bad_parameter_fails_initialisation_with_a_message(built_fmus, load_fmu, component, variable, value, fragment):
     instance = f"bad_{variable}"
@@ -82,6 +88,9 @@ def test_unknown_alpha_discretisation_fails_initialisation(built_fmus, load_fmu,
     ("PositionPD", "x", math.nan, "x is not finite: nan"),
     ("AttitudeCAS", "theta", math.pi / 2, f"input theta: theta = {SINGULAR} rad is at the Euler singularity"),
     ("AttitudeNAS", "theta", math.pi / 2, f"input theta: theta = {SINGULAR} rad is at the Euler singularity"),
+    ("MamboSensors", "theta", math.nan, "theta is not finite: nan"),
+    ("StateEstimator", "gyro_q", math.inf, "gyro_q is not finite: inf"),
+    ("StatePassThrough", "x_true", math.nan, "x_true is not finite: nan"),
 ])
 def test_bad_input_during_stepping_discards_the_step_with_a_message(built_fmus, load_fmu, component, variable,
                                                                      value, fragment):
@@ -205,6 +214,18 @@ def test_physical_bounds_are_in_the_model_description(built_fmus):
     for ident, path in built_fmus.items():
         declared = {v.name: _declared(v) for v in model_description(path).modelVariables if _declared(v)}
         assert declared == DECLARED_BOUNDS[ident], ident
+
+
+def test_an_estimate_that_runs_away_discards_the_step_naming_it(built_fmus, load_fmu):
+    """A gyro reading of 1e308 rad/s (finite, so the base lets it through) blows the angles up."""
+    fmu = load_fmu(built_fmus["StateEstimator"], "runaway")
+    fmu.slave.exitInitializationMode()
+    fmu.set(gyro_r=1e308, gyro_q=1e308)
+    with pytest.raises(FMICallException) as err:
+        fmu.slave.doStep(0.0, STEP)
+    assert err.value.status == FMI_DISCARD
+    text = check_message(fmu, "StateEstimator", "runaway", "t=0", "the estimate")
+    assert "gyro_q = 1e+308" in text and ("diverged" in text or "Euler singularity" in text)
 
 
 def test_a_controller_that_runs_away_discards_the_step_naming_quantity_and_step(built_fmus, load_fmu):

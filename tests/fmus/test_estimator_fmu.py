@@ -81,3 +81,33 @@ def test_state_pass_through_is_feedthrough_of_every_state(built_fmus, load_fmu):
         fmu.set(**inputs)
         fmu.slave.doStep(k * STEP, STEP)
         assert fmu.get(*STATES) == [inputs[f"{n}_true"] for n in STATES]
+
+
+def test_the_sensors_and_estimator_chain_restores_bit_for_bit(built_fmus, load_fmu):
+    """Both FMU states saved mid-flight (noise stream, FIR history, covariances) and restored,
+    also through the serialised bytes: the continuation is identical; another seed is not."""
+    names = ("gyro_p", "gyro_q", "gyro_r", "accel_x", "accel_y", "accel_z", "sonar_alt", "pressure", "flow_vx", "flow_vy")
+
+    def run(sensors, est, first, count):
+        rows = []
+        for k in range(first, first + count):
+            sensors.set(z=1.0 + 0.001 * k, vx=0.01 * k, q=0.02, acc_z=9.8)
+            est.set(**dict(zip(names, sensors.get(*names))))
+            est.slave.doStep(k * STEP, STEP)
+            sensors.slave.doStep(k * STEP, STEP)
+            rows.append(est.get(*STATES))
+        return rows
+
+    sensors = start(load_fmu, built_fmus["MamboSensors"], "s", integers={"seed": 5}, z=1.0, acc_z=9.8)
+    est = start(load_fmu, built_fmus["StateEstimator"], "e", z0=1.0)
+    run(sensors, est, 0, 150)
+    saved = [f.slave.serializeFMUstate(f.slave.getFMUstate()) for f in (sensors, est)]
+    after = run(sensors, est, 150, 100)
+    for fmu, data in zip((sensors, est), saved):
+        state = fmu.slave.deSerializeFMUstate(data)
+        fmu.slave.setFMUstate(state)
+        fmu.slave.freeFMUstate(state)
+    assert run(sensors, est, 150, 100) == after
+    other = start(load_fmu, built_fmus["MamboSensors"], "s2", integers={"seed": 6}, z=1.0, acc_z=9.8)
+    est2 = start(load_fmu, built_fmus["StateEstimator"], "e2", z0=1.0)
+    assert run(other, est2, 0, 250)[150:] != after

@@ -82,10 +82,11 @@ REFERENCE_RUNS = {
     # hovering at 1 m, level, with a constant pitch rate and forward speed: noise, bias, flow term
     "MamboSensors": ReferenceRun(1.0, {"z": 1.0, "vx": 0.5, "q": 0.2, "acc_z": 9.8},
                                  plot=("gyro_q", "accel_z", "sonar_alt", "pressure", "flow_vx")),
-    # the bias-only readings of a level hover at 1 m: the estimate settles there
-    "StateEstimator": ReferenceRun(2.0, {"gyro_p": -0.0095, "gyro_q": 0.0075, "gyro_r": -0.0015, "accel_x": 0.09,
+    # the bias-only readings of a level hover at 1 m, the estimate starting 0.2 m low (inside the
+    # sonar gate of 0.3 m): it settles at 1 m
+    "StateEstimator": ReferenceRun(1.0, {"gyro_p": -0.0095, "gyro_q": 0.0075, "gyro_r": -0.0015, "accel_x": 0.09,
                                          "accel_y": 0.06, "accel_z": 9.8 * 0.99454 - 0.337, "sonar_alt": 1.0},
-                                   {"z0": 0.5}, plot=("z", "vz", "phi", "alt_update")),
+                                   {"z0": 0.8}, plot=("z", "vz", "alt_update")),
     "StatePassThrough": ReferenceRun(1.0, {"z_true": 1.0, "vx_true": 0.5}, plot=("z", "vx")),
 }
 DEFAULT_RUN = ReferenceRun(1.0)

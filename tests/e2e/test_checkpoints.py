@@ -153,7 +153,11 @@ def test_saving_with_an_fmu_that_cannot_serialise_its_state_is_an_input_error_na
 
 def test_a_save_time_the_run_does_not_reach_is_reported(tmp_path):
     warnings = []
-    sc = load_scenario(CATALOGUE, stop_time=3.0, overrides=["simulation.divergence_bound=0.7"])  # z_ref passes 0.7 at 2.445 s
+    # A divergence bound of 0.7 that z_ref passes at 2.445 s ends the run early; only the
+    # positions are recorded (and checked against it): the plant's acc_z reads g from the start.
+    scenario = tmp_path / "catalogue_positions.toml"
+    scenario.write_text(f'extends = "{CATALOGUE.as_posix()}"\n[record]\nvariables = ["trajectory.z_ref", "plant.z"]\n')
+    sc = load_scenario(scenario, stop_time=3.0, overrides=["simulation.divergence_bound=0.7"])
     res = run_scenario(sc, tmp_path, fmu_dir=FMU_DIR, plots=False, builder=ensure_built, save_state_at=[1.0, 2.9], warn=warnings.append)
     assert res.status == "diverged" and [p.rsplit("/", 1)[-1] for p in res.metrics["checkpoints"]] == ["checkpoint_1s.zip"]
     assert "no checkpoint at t = 2.9 s: the run ended at t = 2.445 s" in warnings

@@ -234,3 +234,47 @@ def test_the_fir_starts_from_the_at_rest_reading_not_the_first_sample():
     taps = E.fir_lowpass(5, 0.1)
     assert out[5] == pytest.approx(-H * P.g * taps[0], rel=1e-12)  # vz after one step
     assert history == (0.0, 0.0, 0.0) + (0.0, 0.0, P.g) * 5
+
+
+def test_the_kalman_filters_are_the_textbook_equations():
+    """Level, no rotation (no gyro, no blend: the attitude stays exactly 0): the altitude filter against the
+    matrix form x = A x + B u, P = A P A^T + G Q G^T, K = P C^T (C P C^T + R)^-1, x += K (y - C x),
+    P = (I - K C) P, and the velocity filter (x axis) against its scalar form, written with numpy;
+    inputs: the FIR of the accelerometer (history at rest: g)."""
+    import numpy as np
+
+    P = E.EstimatorParams(accel_bias=(0.0,) * 3, gyro_bias=(0.0,) * 3, accel_scale=(1.0,) * 3, gyro_scale=(1.0,) * 3,
+                          att_blend=0.0)  # no accelerometer attitude: the angles stay exactly 0
+    taps = np.array(E.fir_lowpass(5, 0.1))
+    n = 300
+    t = np.arange(n) * H
+    acc_x, acc_z = 0.3 * np.sin(3 * t), P.g + 0.5 * np.cos(2 * t)
+    sonar = 1.0 + 0.1 * np.sin(1.3 * t)  # inside the 0.3 m gate, above the floor
+    flow = 0.2 * np.cos(0.7 * t)
+    state, fir = E.initial_state(z0=1.0, alt_p0=10.0, vel_p0=1.0), ()
+    got = []
+    for k in range(n):
+        readings = (0.0, 0.0, 0.0, acc_x[k], 0.0, acc_z[k], sonar[k], 0.0, flow[k], 0.0)
+        state, fir, out, flags = E.estimate_step(state, fir, readings, H, P)
+        assert flags == (flags[0], 1.0, 1.0) and out[6] == 0.0 and out[7] == 0.0
+        got.append((out[2], out[5], out[3], state[9], state[10], state[11], state[12]))
+    got = np.array(got)
+
+    def filtered(signal, rest):
+        padded = np.concatenate([np.full(len(taps) - 1, rest), signal])
+        return np.convolve(padded, taps, mode="valid")
+
+    a, b = np.array([[1.0, H], [0.0, 1.0]]), np.array([0.0, H])
+    c, gqg = np.array([[1.0, 0.0]]), np.array([[0.0, 0.0], [0.0, P.alt_q]])
+    x, cov = np.array([1.0, 0.0]), 10.0 * np.eye(2)
+    v, pv = 0.0, 1.0
+    expected = []
+    for u, ax, y, f in zip(filtered(acc_z, P.g) - P.g, filtered(acc_x, 0.0), sonar, flow):
+        x, cov = a @ x + b * u, a @ cov @ a.T + gqg
+        gain = cov @ c.T @ np.linalg.inv(c @ cov @ c.T + P.alt_r)
+        x, cov = x + (gain @ (np.array([y]) - c @ x)), (np.eye(2) - gain @ c) @ cov
+        v, pv = v + H * P.vel_accel_gain * ax, pv + P.vel_q
+        kv = pv / (pv + P.vel_r)
+        v, pv = v + kv * (f - v), (1.0 - kv) * pv
+        expected.append((x[0], x[1], v, cov[0, 0], cov[0, 1], cov[1, 1], pv))
+    np.testing.assert_allclose(got, np.array(expected), rtol=1e-10, atol=1e-12)

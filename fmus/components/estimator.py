@@ -4,7 +4,9 @@ Sampled feedthrough: do_step(t, h) processes the sensor readings set at t (which
 sampled one step earlier) and publishes the estimate at once, so the outputs after do_step(t, h)
 depend on the inputs at t (declared per output in ModelStructure: p q r on the gyro only, ...;
 ``pressure`` reaches no output, the package's altitude filter uses the sonar). At initialisation
-the outputs are the initial estimate (x0, y0, z0, psi0, at rest), no sample processed.
+the outputs are the initial estimate (x0, y0, z0, psi0, at rest), and so they stay after the
+first do_step: its readings are the sensors' initial outputs, which are no sample of a step (the
+orchestrator may initialise the sensors before the plant, so they can even hold start values).
 
 The outputs carry the plant's names and units, so controllers connect to ``estimator.x`` where
 they connect to ``plant.x``.
@@ -92,7 +94,7 @@ class StateEstimator(UavComponent):
         self._fir = ()
         self._P = None
 
-    state_attributes = ("_state", "_fir")  # the filters' state and the FIR history (() before the first sample)
+    state_attributes = ("_state", "_fir")  # the filters' state and the FIR history (() before the first step)
 
     def check_parameters(self) -> None:
         self.require_finite(*(v.name for v in self._decls if v.causality == "parameter"))
@@ -120,6 +122,12 @@ class StateEstimator(UavComponent):
         self.att_update = self.alt_update = self.flow_update = 0.0
 
     def step(self, t: float, h: float) -> None:
+        if not self._fir:
+            # The first step after initialisation: the readings are the sensors' initial outputs,
+            # no sample of a step (and, in a co-simulation, possibly taken before the plant's
+            # initial state reached them): the estimate stays at the initial one for this step.
+            self._fir = E.fir_fill((0.0, 0.0, self._P.g), self._P.fir)
+            return
         readings = (self.gyro_p, self.gyro_q, self.gyro_r, self.accel_x, self.accel_y, self.accel_z,
                     self.sonar_alt, self.pressure, self.flow_vx, self.flow_vy)
         try:

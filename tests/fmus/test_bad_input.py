@@ -220,11 +220,12 @@ def test_an_estimate_that_runs_away_discards_the_step_naming_it(built_fmus, load
     """A gyro reading of 1e308 rad/s (finite, so the base lets it through) blows the angles up."""
     fmu = load_fmu(built_fmus["StateEstimator"], "runaway")
     fmu.slave.exitInitializationMode()
+    fmu.slave.doStep(0.0, STEP)  # the first step uses no readings
     fmu.set(gyro_r=1e308, gyro_q=1e308)
     with pytest.raises(FMICallException) as err:
-        fmu.slave.doStep(0.0, STEP)
+        fmu.slave.doStep(STEP, STEP)
     assert err.value.status == FMI_DISCARD
-    text = check_message(fmu, "StateEstimator", "runaway", "t=0", "the estimate")
+    text = check_message(fmu, "StateEstimator", "runaway", "t=0.005", "the estimate")
     assert "gyro_q = 1e+308" in text and ("diverged" in text or "Euler singularity" in text)
 
 

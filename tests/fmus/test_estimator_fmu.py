@@ -29,7 +29,11 @@ def test_estimator_starts_at_its_initial_estimate_and_is_feedthrough(built_fmus,
     fmu = start(load_fmu, built_fmus["StateEstimator"], "est", x0=0.5, z0=1.0, psi0=0.25,
                 gyro_bias_p=0.125, gyro_scale_p=2.0)
     assert values(fmu, "x", "z", "psi", "vx") == {"x": 0.5, "z": 1.0, "psi": 0.25, "vx": 0.0}
-    for k, reading in enumerate((0.375, 1.125, -0.875)):
+    fmu.set(gyro_p=5.0, accel_z=-3.0, sonar_alt=2.0)  # the sensors' initial outputs: no sample, not used
+    fmu.slave.doStep(0.0, STEP)
+    assert values(fmu, "x", "z", "psi", "vz", "p") == {"x": 0.5, "z": 1.0, "psi": 0.25, "vz": 0.0, "p": 0.0}
+    assert fmu.get("att_update", "alt_update", "flow_update") == [0.0, 0.0, 0.0]
+    for k, reading in enumerate((0.375, 1.125, -0.875), start=1):
         fmu.set(gyro_p=reading)
         fmu.slave.doStep(k * STEP, STEP)
         assert fmu.get("p")[0] == (reading - 0.125) / 2.0  # the reading set at t_k, after doStep(t_k)
@@ -61,7 +65,8 @@ def test_sensors_into_estimator_converge_on_a_hover(built_fmus, load_fmu):
     for row in rows[600:]:
         for name, value in zip(STATES, row):
             assert abs(value - truth[name]) <= bounds[name], (name, value)
-    assert all(r[-2] == 1.0 and r[-1] == 1.0 for r in rows[1:])  # sonar and flow used every step
+    assert rows[0][-2:] == [0.0, 0.0]  # the first step uses no readings
+    assert all(r[-2] == 1.0 and r[-1] == 1.0 for r in rows[1:])  # then sonar and flow every step
 
 
 def test_noiseless_biased_sensors_into_the_calibrated_estimator_give_the_truth(built_fmus, load_fmu):

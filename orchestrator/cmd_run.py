@@ -9,6 +9,7 @@ SIGTERM, 129 SIGHUP).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from . import api
 from .cmd_build import cli_builder
 from .errors import RunError
 from .interrupts import STOP, Interrupted
-from .model import COUPLINGS, ISOLATIONS
+from .model import COUPLINGS, ISOLATIONS, parse_mavlink_url
 from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
@@ -43,6 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--save-state-at", action="append", default=[], type=_times, metavar="T[,T...]",
                    help="write a checkpoint of the whole run at time T (s, on the macro grid) to "
                         "OUT/checkpoint_<T>s.zip; repeatable, or a comma-separated list")
+    p.add_argument("--realtime", nargs="?", const=1.0, type=_factor_arg, metavar="FACTOR",
+                   help="pace the run to the wall clock: FACTOR simulated seconds per second (default 1); "
+                        "overrides simulation.realtime (docs/live.md)")
+    p.add_argument("--mavlink", type=_mavlink_arg, metavar="udpout:HOST:PORT",
+                   help="send MAVLink telemetry (HEARTBEAT, ATTITUDE, LOCAL_POSITION_NED, estimates as "
+                        "NAMED_VALUE_FLOAT) to a ground station there; overrides mavlink.url (docs/live.md)")
     p.add_argument("--resume-from", metavar="CHECKPOINT",
                    help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
                         "(results.csv and metrics cover the whole run)")
@@ -53,6 +60,35 @@ def _times(text: str) -> list[float]:
         return [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a time in s or a comma-separated list of times, got {text!r}") from None
+
+
+def _factor_arg(text: str) -> float:
+    try:
+        f = float(text)
+    except ValueError:
+        f = float("nan")
+    if not (f > 0 and f != float("inf")):
+        raise argparse.ArgumentTypeError(f"expected a realtime factor > 0 (simulated seconds per wall second), got {text!r}")
+    return f
+
+
+def _mavlink_arg(text: str) -> str:
+    try:
+        parse_mavlink_url(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def cli_overrides(args) -> list[str]:
+    """``--set`` and the options that write a scenario key (``--realtime``, ``--mavlink``), as overrides:
+    validated with the scenario, exactly as if the file had said them."""
+    extra = []
+    if args.realtime is not None:
+        extra.append(f"simulation.realtime={args.realtime!r}")
+    if args.mavlink is not None:
+        extra.append(f"mavlink.url={json.dumps(args.mavlink)}")
+    return list(args.set) + extra
 
 
 def _fmt(v) -> str:
@@ -99,12 +135,28 @@ def summary(data: dict, out_dir: Path) -> str:
     if data.get("profile"):
         p = data["profile"]
         lines.append(f"profile    FMU calls {p['fmu_us_per_step']:.1f} us/step, master overhead {p['overhead_us_per_step']:.1f} us/step")
+    if data.get("realtime"):
+        lines.append(realtime_line(data["realtime"]))
+    if data.get("mavlink"):
+        m = data["mavlink"]
+        lines.append(f"mavlink    {m['url']}: {m['messages']} messages ({m['rows']} rows at {m['rate_hz']:g} Hz simulated), "
+                     f"{m['send_failures']} failed sends")
     if data.get("resumed_from"):
         lines.append(f"resumed    from {data['resumed_from']['checkpoint']} at t = {data['resumed_from']['time']:g} s")
     for path in data.get("checkpoints") or []:
         lines.append(f"checkpoint {path}")
     lines.append(f"output     {out_dir}")
     return "\n".join(lines)
+
+
+def realtime_line(r: dict) -> str:
+    """The summary's line about a paced run."""
+    ms = lambda x: f"{1e3 * x:.3f}"  # noqa: E731
+    kept = "kept up" if not r["steps_late"] else f"did NOT keep up: {r['steps_late']} steps late (> {ms(r['late_threshold_s'])} ms)"
+    return (f"realtime   x{r['factor']:g}: {r['steps']} steps released, {kept}; lateness p50 {ms(r['lateness_p50_s'])} ms, "
+            f"p99 {ms(r['lateness_p99_s'])} ms, max {ms(r['lateness_max_s'])} ms; {r['overruns']} overruns; "
+            f"{r['elapsed_s']:.3f} s for {r['expected_s']:.3f} s expected (end {ms(r['end_error_s'])} ms off); "
+            f"busy {1e6 * r['busy_per_step_s']:.0f} of {1e6 * r['budget_per_step_s']:.0f} us per step")
 
 
 def run(args) -> int:
@@ -121,7 +173,7 @@ def run(args) -> int:
     except (AttributeError, ValueError, OSError):  # stderr without a file descriptor (captured)
         pass
     # what validate would say, its warnings too (the plan's come from the run itself)
-    v = api.check_scenario(args.scenario, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
+    v = api.check_scenario(args.scenario, fmu_dir=args.fmu_dir, overrides=cli_overrides(args), step=args.step, stop_time=args.stop_time,
                            coupling=args.coupling, builder=cli_builder, allow_large_output=args.allow_large_output,
                            isolation=args.isolation)
     raise_if_errors(v.problems, f"{args.scenario}: invalid scenario")

@@ -183,6 +183,36 @@ class PlotSpec:
     window: tuple[float, float] | None = None
 
 
+POSE_FIELDS = ("x", "y", "z", "vx", "vy", "vz", "phi", "theta", "psi", "p", "q", "r")  # [mavlink] pose, SI, our z-up frame
+DEFAULT_POSE = "plant"  # the component whose outputs x .. r are the pose unless [mavlink] pose says otherwise
+MAVLINK_NAME_LEN = 10  # NAMED_VALUE_FLOAT's name is char[10]
+
+
+def parse_mavlink_url(text: str) -> tuple[str, int]:
+    """``udpout:HOST:PORT`` -> (HOST, PORT); ValueError saying what was expected."""
+    expected = "expected 'udpout:HOST:PORT' (e.g. udpout:127.0.0.1:14550: UDP datagrams sent to a ground station listening there)"
+    kind, _, rest = text.partition(":")
+    host, _, port = rest.rpartition(":")
+    if kind in ("udp", "udpin"):
+        raise ValueError(f"{text!r}: '{kind}:' listens for a vehicle; a simulation sends, so {expected}")
+    if kind != "udpout" or not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise ValueError(f"{expected}, got {text!r}" + ("" if not port.isdigit() or 1 <= int(port) <= 65535 else " (ports are 1-65535)"))
+    return host.strip("[]"), int(port)
+
+
+@dataclass
+class MavlinkSpec:
+    """``[mavlink]`` (and ``run --mavlink``): telemetry to a ground station (docs/live.md)."""
+
+    url: str | None = None  # "udpout:HOST:PORT"; None: no telemetry
+    host: str = ""
+    port: int = 0
+    rate_hz: float = 25.0  # ATTITUDE, LOCAL_POSITION_NED, NAMED_VALUE_FLOAT per simulated second
+    pose: dict[str, str] = field(default_factory=lambda: {f: f"{DEFAULT_POSE}.{f}" for f in POSE_FIELDS})
+    estimates: dict[str, str] | None = None  # NAMED_VALUE_FLOAT name -> comp.var; None: every output named *_hat
+    system_id: int = 1
+
+
 @dataclass
 class Scenario:
     path: Path
@@ -205,6 +235,8 @@ class Scenario:
     provenance: dict[tuple, Path] = field(default_factory=dict, repr=False)
     isolation: str = "none"  # [simulation] isolation: the components' default
     step_timeout: float | None = None  # s, bound on each call to an isolated component (None: unbounded)
+    realtime: float | None = None  # [simulation] realtime: simulated s per wall s (None: as fast as it goes)
+    mavlink: MavlinkSpec = field(default_factory=MavlinkSpec)
 
     def isolation_of(self, component: str) -> str:
         """Where ``component``'s FMU runs: its own ``isolation``, else the [simulation] default."""

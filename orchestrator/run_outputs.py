@@ -53,6 +53,9 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
                 data["plots_error"] = f"{type(exc).__name__}: {exc}"
     if res.profile:
         data["profile"] = res.profile
+    for block in ("realtime", "mavlink"):  # a paced run, a run with telemetry
+        if getattr(res, block, None) is not None:
+            data[block] = getattr(res, block)
     write_metrics(out_dir / METRICS_JSON, data)
     if res.status in ("complete", "terminated"):  # terminated: a component ended the run, a normal end
         clear_incomplete(out_dir)

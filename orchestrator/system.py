@@ -18,7 +18,7 @@ from typing import Any
 from .errors import InputError
 from .fmi.binary import binary_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
-from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared_range
+from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
 from .fmi.types import kind as type_kind
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
@@ -280,6 +280,7 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
     check.faults()
     check.times()
     check.references()
+    check.telemetry()
     if errors_of(problems):
         return None, problems
     return system, problems
@@ -471,6 +472,34 @@ class _Checker:
                     resolve(VarRef.parse(x), ("plots", j, "panels", n, m))
             for x in p.true_values:
                 resolve(VarRef.parse(x), ("plots", j, "true_values", x))
+
+
+    def telemetry(self) -> None:
+        """With telemetry on (a [mavlink] url or --mavlink): the pose and estimate signals are numeric
+        outputs (they are sent from the signal vector, where outputs live); estimates left out are said."""
+        spec = self.sc.mavlink
+        if spec.url is None:
+            return
+        from .mavlink import estimates_of
+
+        given = "estimates" if spec.estimates is not None else None
+        refs = [(("mavlink", "pose", f), ref) for f, ref in spec.pose.items()]
+        estimates, warnings = estimates_of(System(self.sc, self.comps), spec)
+        refs += [(("mavlink", "estimates", n) if given else ("mavlink",), ref) for n, ref in estimates.items()]
+        for key, ref in refs:
+            r = VarRef.parse(ref)
+            if r.component not in self.comps:
+                if r.component in self.sc.components:
+                    continue  # its FMU could not be read: reported already
+                hint = ("; give [mavlink] pose = \"COMPONENT\" (the one whose outputs x .. r are the pose) or a table "
+                        "field = \"comp.var\"") if key[1:2] == ("pose",) else ""
+                self.error(key, f"no component '{r.component}' for '{ref}'{suggest(r.component, self.comps)}{hint}")
+                continue
+            v = self.resolve(r, key, "output")
+            if v is not None and (v.causality != "output" or v.type not in NUMERIC_TYPES):
+                self.error(key, f"'{ref}' is a {v.causality} {v.type}; telemetry sends numeric outputs")
+        for w in warnings:
+            self.problems.append(Problem("warning", f"{self.sc.path}: {w}"))
 
 
 def load_system(sc: Scenario, fmu_dir: Path | str | None = None) -> System:

@@ -30,6 +30,8 @@ from . import algorithm
 from .manipulators import Manipulators
 from .observers import ColumnStore, Profiler, Recorder
 from .plan import make_layout, make_plan, time_at
+from .realtime import Pacer
+from .ticks import PacingHook, Ticks
 
 
 @dataclass
@@ -55,6 +57,8 @@ class ExecutionResult:
     loop_time: float = 0.0  # wall time of the stepping loop alone (no loading, initialisation, writing the tail)
     checkpoints: list[str] = field(default_factory=list)  # checkpoint files written
     resumed_from: dict[str, Any] | None = None  # {"checkpoint": path, "time": t} of a resumed run
+    realtime: dict[str, Any] | None = None  # the pacing of a paced run (engine/realtime.Pacer.report)
+    mavlink: dict[str, Any] | None = None  # what the telemetry sent (uavcosim.mavlink)
     rows: int = 0  # rows recorded
     results_csv: Path | None = None
     store: ColumnStore | None = None
@@ -149,6 +153,7 @@ class Execution:
         manipulators = Manipulators(self.system)
         out, state = _Outcome(), algorithm.LoopState()
         self._recorder: Recorder | None = None  # set by _steps once recording can start
+        self._ticks: Ticks | None = None  # set by _steps: pacing, telemetry
         writer = None
         reraise: BaseException | None = None
         with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
@@ -170,6 +175,7 @@ class Execution:
             finally:
                 self._finish(writer, insts, out)
         events = manipulators.events()
+        hooks = self._hook_reports()
         if self.out_dir is not None:
             write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         if reraise is not None:
@@ -189,8 +195,33 @@ class Execution:
             store=recorder.store if recorder is not None else None,
             steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
-            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **checkpoints,
+            warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **hooks, **checkpoints,
         )
+
+    def _make_ticks(self, layout, sig: np.ndarray, k0: int) -> Ticks | None:
+        """The loop's hooks this run asks for (engine/ticks.py): pacing first, then telemetry; None if none."""
+        sc, hooks = self.sc, []
+        if sc.realtime is not None:
+            hooks.append(PacingHook(Pacer(sc.realtime), sc.step))
+        if sc.mavlink.url is not None:
+            from ..mavlink import MavlinkHook
+
+            hooks.append(MavlinkHook(self.system, layout, sig, sc.mavlink))
+        self._ticks = Ticks(hooks, k0) if hooks else None
+        return self._ticks
+
+    def _hook_reports(self) -> dict[str, Any]:
+        """metrics.json's blocks of the hooks (``realtime``, ``mavlink``) and their warnings; closes them."""
+        if self._ticks is None:
+            return {}
+        out: dict[str, Any] = {}
+        for hook in self._ticks.hooks:
+            out[hook.block] = hook.report()
+            warning = hook.warning()
+            hook.close()
+            if warning:
+                self._warn(warning)
+        return out
 
     def _checkpoint_info(self, k_done: int) -> dict[str, Any]:
         ck = self.checkpoints
@@ -227,12 +258,14 @@ class Execution:
         if self.checkpoints is not None:  # a resumed run starts at the checkpoint's step, in its state
             k0, save_k, on_save = self.checkpoints.attach(layout, insts, sig, manipulators.faults, recorder)
             state.k_done = k0
+        ticks = self._make_ticks(layout, sig, k0)
         bad = ended = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state,
-                                     k_start=k0, save_k=save_k, on_save=on_save)
+                                     k_start=k0, save_k=save_k, on_save=on_save,
+                                     tick_k=-1 if ticks is None else ticks.due, on_tick=ticks)
         except Terminated as exc:  # a component (FMI 2.0 or 3.0) ended the run: t_k is its stop time
             ended = exc
         finally:
@@ -240,8 +273,11 @@ class Execution:
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
         if bad is None:  # the final row, at t_stop (or when a component ended the run)
-            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else time_at(t0, h, state.k_done))
+            t_final = tf if ended is None else time_at(t0, h, state.k_done)
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, t_final)
             bad = recorder.check_and_flush()
+            if ticks is not None and not bad and ticks.due == state.k_done:  # released (and sent) like every row
+                ticks(state.k_done, t_final)
             if self.progress is not None and ended is None:
                 self.progress(N, N)
         else:

@@ -6,11 +6,11 @@ Keys (the public override grammar, see docs/scenario-format.md):
 
 * ``comp.var``: a parameter or start value (into ``start`` if the scenario sets it there, else
   ``parameters``);
-* ``simulation.<key>``: any key of ``[simulation]``;
+* ``simulation.<key>``: any key of ``[simulation]``; ``mavlink.<key>`` the same for ``[mavlink]``;
 * ``faults.<name>.<param>`` and ``faults.<name>.events[<i>].<param>``: a fault addressed by its
   ``name`` (default ``<type>@<target>``), e.g. ``faults.gain@plant.u1.k``.
 
-The names ``simulation`` and ``faults`` always mean the sections, never a component.
+The names ``simulation``, ``mavlink`` and ``faults`` always mean the sections, never a component.
 """
 from __future__ import annotations
 
@@ -22,7 +22,9 @@ from typing import Any
 
 from ..model import start_value_ok
 from ..problems import Problem, suggest
-from .sections import SIM_KEYS, fault_name
+from .sections import MAVLINK_KEYS, SIM_KEYS, fault_name
+
+_SECTIONS = {"simulation": SIM_KEYS, "mavlink": MAVLINK_KEYS}  # KEY of a section table: the sections' own keys
 
 _EVENT_KEY = re.compile(r"^(?P<name>.+)\.events\[(?P<i>\d+)\]\.(?P<param>[^.\[\]]+)$")
 
@@ -83,12 +85,13 @@ def _set(doc: dict, prov: dict, key: tuple, value: Any, source: Path) -> None:
 def _apply_one(doc: dict, prov: dict, key: str, value: Any, source: Path) -> str | None:
     """Write one override; return what is wrong with its key, or None."""
     head, _, rest = key.partition(".")
-    if head == "simulation":
-        if not isinstance(doc.setdefault("simulation", {}), dict):
-            return "the scenario's 'simulation' is not a table"
-        if rest not in SIM_KEYS:
-            return f"unknown key 'simulation.{rest}'{suggest(rest, SIM_KEYS)}; allowed: {', '.join(SIM_KEYS)}"
-        _set(doc, prov, ("simulation", rest), value, source)
+    if head in _SECTIONS:
+        keys = _SECTIONS[head]
+        if not isinstance(doc.setdefault(head, {}), dict):
+            return f"the scenario's '{head}' is not a table"
+        if rest not in keys:
+            return f"unknown key '{head}.{rest}'{suggest(rest, keys)}; allowed: {', '.join(keys)}"
+        _set(doc, prov, (head, rest), value, source)
         return None
     if head == "faults":
         return _apply_fault(doc, prov, rest, value, source)

@@ -19,12 +19,15 @@ from ..model import (
     FAULT_COMMON_KEYS,
     FAULT_TYPES,
     ISOLATIONS,
+    MAVLINK_NAME_LEN,
     MAX_STEPS,
+    POSE_FIELDS,
     ComponentSpec,
     Connection,
     FaultEventSpec,
     FaultSpec,
     FitnessSpec,
+    MavlinkSpec,
     MetricsSpec,
     PlotSpec,
     RecordSpec,
@@ -34,13 +37,16 @@ from ..model import (
     default_fault_name,
     is_bare_name,
     is_multiple,
+    parse_mavlink_url,
     start_value_ok,
 )
 from ..problems import Problem, errors_of, file_of, key_text, suggest
 
-TOP_KEYS = ("name", "description", "connections", "simulation", "components", "faults", "record", "metrics", "plots")
+TOP_KEYS = ("name", "description", "connections", "simulation", "components", "faults", "record", "metrics", "plots",
+            "mavlink")
 SIM_KEYS = ("start_time", "stop_time", "step", "coupling", "order", "divergence_bound", "tolerance", "isolation",
-            "step_timeout")
+            "step_timeout", "realtime")
+MAVLINK_KEYS = ("url", "rate_hz", "pose", "estimates", "system_id")
 COMP_KEYS = ("fmu", "parameters", "start", "variables", "units", "step", "use_default_step", "feedthrough", "isolation")
 RECORD_KEYS = ("variables", "add", "interval")
 METRIC_KEYS = ("fitness", "tracking", "final")
@@ -195,8 +201,70 @@ def _simulation(ctx: Reader, doc: dict) -> dict[str, Any]:
     ctx.step = h
     isolation = _isolation(ctx, sim, k) or "none"
     step_timeout = ctx.number(sim, "step_timeout", k, None, positive=True)
+    realtime = None if sim.get("realtime") is False else ctx.number(sim, "realtime", k, None, positive=True)
     return dict(start_time=t0, stop_time=tf, step=h, coupling=coupling, order=order, divergence_bound=bound, tolerance=tol,
-                isolation=isolation, step_timeout=step_timeout)
+                isolation=isolation, step_timeout=step_timeout, realtime=realtime)
+
+
+def _mavlink(ctx: Reader, doc: dict) -> MavlinkSpec:
+    """``[mavlink]``: where telemetry goes, how often, which variables are the pose and the estimates
+    (their existence is checked against the FMUs by uavcosim.system, only when telemetry is on)."""
+    mav = ctx.table(doc, "mavlink", ())
+    k = ("mavlink",)
+    ctx.check_keys(mav, MAVLINK_KEYS, k)
+    spec = MavlinkSpec()
+    url = ctx.string(mav, "url", k, None)
+    if url is not None:
+        try:
+            spec.host, spec.port = parse_mavlink_url(url)
+            spec.url = url
+        except ValueError as exc:
+            ctx.error(k + ("url",), str(exc))
+    spec.rate_hz = ctx.number(mav, "rate_hz", k, spec.rate_hz, positive=True)
+    sid = mav.get("system_id", spec.system_id)
+    if isinstance(sid, bool) or not isinstance(sid, int) or not 1 <= sid <= 255:
+        ctx.error(k + ("system_id",), f"expected an integer 1-255 (the vehicle's MAVLink system id), got {sid!r}")
+    else:
+        spec.system_id = sid
+    spec.pose = _mavlink_pose(ctx, mav.get("pose"), k + ("pose",), spec.pose)
+    est = mav.get("estimates")
+    if est is not None:
+        if not isinstance(est, dict):
+            ctx.error(k + ("estimates",), f"expected a table NAME = \"component.variable\" (NAME at most {MAVLINK_NAME_LEN} characters), got {est!r}")
+        else:
+            spec.estimates = {}
+            for name, ref in est.items():
+                if not 1 <= len(name) <= MAVLINK_NAME_LEN or not name.isascii():
+                    ctx.error(k + ("estimates", name), f"a NAMED_VALUE_FLOAT name is 1-{MAVLINK_NAME_LEN} ASCII characters, got {name!r} ({len(name)})")
+                r = ctx.varref(ref, k + ("estimates", name))
+                ctx.check_comp(r, k + ("estimates", name))
+                if r is not None:
+                    spec.estimates[name] = str(r)
+    return spec
+
+
+def _mavlink_pose(ctx: Reader, pose: Any, key: tuple, default: dict[str, str]) -> dict[str, str]:
+    """``pose``: a component name (its outputs x .. r), or a table field -> "comp.var" (the fields
+    it does not name keep the default)."""
+    if pose is None:
+        return default
+    if isinstance(pose, str):
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_\-]*", pose):
+            ctx.error(key, f"expected a component name (whose outputs {', '.join(POSE_FIELDS)} are the pose), got {pose!r}")
+            return default
+        ctx.check_comp(VarRef(pose, "x"), key)
+        return {f: f"{pose}.{f}" for f in POSE_FIELDS}
+    if not isinstance(pose, dict):
+        ctx.error(key, f"expected a component name or a table like {{ x = \"estimator.x\", ... }}, got {pose!r}")
+        return default
+    ctx.check_keys(pose, POSE_FIELDS, key)
+    out = dict(default)
+    for f, ref in pose.items():
+        r = ctx.varref(ref, key + (f,))
+        ctx.check_comp(r, key + (f,))
+        if r is not None and f in POSE_FIELDS:
+            out[f] = str(r)
+    return out
 
 
 def _isolation(ctx: Reader, table: dict, key: tuple) -> str | None:
@@ -586,11 +654,12 @@ def parse_document(doc: dict, path: Path, prov: dict | None = None, files=None) 
     connections = _connections(ctx, doc)
     faults = _faults(ctx, doc)
     record, metrics, plots = _record(ctx, doc), _metrics(ctx, doc), _plots(ctx, doc)
+    mavlink = _mavlink(ctx, doc)
     name = ctx.string(doc, "name", (), path.stem) or path.stem
     desc = ctx.string(doc, "description", (), "") or ""
     if errors_of(ctx.problems) or sim["stop_time"] is None:
         return None, ctx.problems
     sc = Scenario(path=path, name=name, description=desc, **sim, components=components, connections=connections,
-                  faults=faults, record=record, metrics=metrics, plots=plots, files=list(files or [path]),
+                  faults=faults, record=record, metrics=metrics, plots=plots, mavlink=mavlink, files=list(files or [path]),
                   provenance=dict(ctx.prov))
     return sc, ctx.problems

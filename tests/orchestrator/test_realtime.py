@@ -4,6 +4,7 @@ here is timed: the figures on this machine come from benchmarks/bench_realtime.p
 import json
 import math
 
+import numpy as np
 import pytest
 
 from uavcosim import api
@@ -203,3 +204,26 @@ def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
     assert "realtime   x10: 51 steps released" in summary(res.metrics, tmp_path)
     unpaced = api.run_scenario(path, tmp_path / "out2", plots=False, overrides={"simulation.realtime": False})
     assert "realtime" not in unpaced.metrics and "\nrealtime " not in summary(unpaced.metrics, tmp_path)
+
+
+def test_pacing_works_with_isolated_components(write_scenario, tfmus, tmp_path):
+    """isolation = "process": the FMUs step in workers, the master paces the rows all the same."""
+    path = write_scenario(f"""
+        connections = ["s.y -> c.u"]
+        [simulation]
+        stop_time = 0.2
+        step = 0.01
+        realtime = 5
+        isolation = "process"
+        [components.s]
+        fmu = "{tfmus['Source']}"
+        [components.c]
+        fmu = "{tfmus['Copy']}"
+    """)
+    res = api.run_scenario(path, tmp_path / "out", plots=False)
+    block = res.metrics["realtime"]
+    assert res.status == "complete" and block["steps"] == 21 and block["elapsed_s"] >= block["expected_s"] - 1e-9
+    plain = api.run_scenario(path, tmp_path / "plain", plots=False,
+                             overrides={"simulation.realtime": False, "simulation.isolation": "none"})
+    assert "realtime" not in plain.metrics
+    assert np.array_equal(res.execution.data, plain.execution.data) and res.execution.column("c.y")[-1] > 0  # pacing changes no value

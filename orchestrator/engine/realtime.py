@@ -33,9 +33,11 @@ SLICE_S = 0.1  # s: the longest single sleep (a signal is acted on within this)
 LATE_S = 0.001  # s: a release later than this after its deadline counts as late
 
 
-def sleep_until(deadline: float, clock: Callable[[], float], sleep: Callable[[float], None], spin: float = SPIN_S) -> float:
-    """Wait until ``clock() >= deadline`` (s); return the clock then. Sleeps until ``spin`` s before
-    it (in slices of at most SLICE_S; returns early when a signal is pending), then spins."""
+def sleep_until(deadline: float, clock: Callable[[], float], sleep: Callable[[float], None], spin: float | None = None) -> float:
+    """Wait until ``clock() >= deadline`` (s); return the clock then. Sleeps until ``spin`` s
+    (default SPIN_S) before it (in slices of at most SLICE_S; returns early when a signal is
+    pending), then spins."""
+    spin = SPIN_S if spin is None else spin
     now = clock()
     while deadline - now > spin:
         sleep(min(deadline - now - spin, SLICE_S))
@@ -90,7 +92,7 @@ class Pacer:
     when the row was ready), the busy time between releases (the computation of the steps)."""
 
     def __init__(self, factor: float, *, clock: Callable[[], float] = _time.perf_counter,
-                 sleep: Callable[[float], None] = _time.sleep, spin: float = SPIN_S, late: float = LATE_S):
+                 sleep: Callable[[float], None] = _time.sleep, spin: float | None = None, late: float = LATE_S):
         if not factor > 0 or not math.isfinite(factor):
             raise ValueError(f"realtime factor must be a finite number > 0, got {factor!r}")
         self.factor = factor

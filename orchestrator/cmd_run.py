@@ -152,7 +152,8 @@ def summary(data: dict, out_dir: Path) -> str:
 def realtime_line(r: dict) -> str:
     """The summary's line about a paced run."""
     ms = lambda x: f"{1e3 * x:.3f}"  # noqa: E731
-    kept = "kept up" if not r["steps_late"] else f"did NOT keep up: {r['steps_late']} steps late (> {ms(r['late_threshold_s'])} ms)"
+    kept = ("kept up" if not r["steps_late"] and r["busy_per_step_s"] <= r["budget_per_step_s"] else
+            f"did NOT keep up: {r['steps_late']} steps late (> {ms(r['late_threshold_s'])} ms)")
     return (f"realtime   x{r['factor']:g}: {r['steps']} steps released, {kept}; lateness p50 {ms(r['lateness_p50_s'])} ms, "
             f"p99 {ms(r['lateness_p99_s'])} ms, max {ms(r['lateness_max_s'])} ms; {r['overruns']} overruns; "
             f"{r['elapsed_s']:.3f} s for {r['expected_s']:.3f} s expected (end {ms(r['end_error_s'])} ms off); "

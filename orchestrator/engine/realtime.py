@@ -153,11 +153,13 @@ class Pacer:
 
 
 def keep_up_warning(block: dict[str, Any]) -> str | None:
-    """The warning of a paced run that did not keep up (None if it did)."""
-    if not block["steps_late"]:
+    """The warning of a paced run that did not keep up: rows late by more than LATE_S, or steps
+    that take longer on average than their budget (None if neither)."""
+    slow = block["busy_per_step_s"] > block["budget_per_step_s"]
+    if not block["steps_late"] and not slow:
         return None
     why = ""
-    if block["busy_per_step_s"] > block["budget_per_step_s"]:
+    if slow:
         why = (f"; a macro step takes {1e6 * block['busy_per_step_s']:.0f} us on average and the budget at this factor is "
                f"{1e6 * block['budget_per_step_s']:.0f} us: this machine cannot run this system at x{block['factor']:g}")
     return (f"realtime x{block['factor']:g}: {block['steps_late']} of {block['steps']} steps were released more than "

@@ -200,7 +200,8 @@ def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
     assert block["factor"] == 10.0 and block["steps"] == 51 and block["expected_s"] == pytest.approx(0.05)
     assert block["elapsed_s"] >= block["expected_s"] - 1e-9  # never released early
     assert block["steps_late"] <= block["steps"] and block["lateness_p50_s"] <= block["lateness_p99_s"] <= block["lateness_max_s"]
-    assert ("did NOT keep up" in summary(res.metrics, tmp_path)) == bool(block["steps_late"])
+    slow = block["busy_per_step_s"] > block["budget_per_step_s"]
+    assert ("did NOT keep up" in summary(res.metrics, tmp_path)) == bool(block["steps_late"] or slow)
     assert "realtime   x10: 51 steps released" in summary(res.metrics, tmp_path)
     unpaced = api.run_scenario(path, tmp_path / "out2", plots=False, overrides={"simulation.realtime": False})
     assert "realtime" not in unpaced.metrics and "\nrealtime " not in summary(unpaced.metrics, tmp_path)
@@ -227,3 +228,22 @@ def test_pacing_works_with_isolated_components(write_scenario, tfmus, tmp_path):
                              overrides={"simulation.realtime": False, "simulation.isolation": "none"})
     assert "realtime" not in plain.metrics
     assert np.array_equal(res.execution.data, plain.execution.data) and res.execution.column("c.y")[-1] > 0  # pacing changes no value
+
+
+def test_a_run_that_cannot_keep_up_warns_in_metrics_json(write_scenario, tfmus, tmp_path):
+    """x1e6 gives a 10 ns budget per 10 ms step: no machine keeps up, and the run says so."""
+    path = write_scenario(f"""
+        [simulation]
+        stop_time = 0.5
+        step = 0.01
+        realtime = 1e6
+        [components.s]
+        fmu = "{tfmus['Source']}"
+    """)
+    said = []
+    res = api.run_scenario(path, tmp_path / "out", plots=False, warn=said.append)
+    doc = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    block = doc["realtime"]
+    assert res.status == "complete" and block["overruns"] == 50 and block["busy_per_step_s"] > block["budget_per_step_s"]
+    warning = [w for w in doc["warnings"] if w.startswith("realtime x1e+06:")]
+    assert len(warning) == 1 and "this machine cannot run this system at x1e+06" in warning[0] and warning == [w for w in said if "realtime" in w]

@@ -68,7 +68,8 @@ def _factor_arg(text: str) -> float:
     except ValueError:
         f = float("nan")
     if not (f > 0 and f != float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a realtime factor > 0 (simulated seconds per wall second), got {text!r}")
+        hint = " (a bare --realtime takes the next word as its FACTOR: put it after the scenario)" if text.endswith((".toml", ".ssp")) else ""
+        raise argparse.ArgumentTypeError(f"expected a realtime factor > 0 (simulated seconds per wall second), got {text!r}{hint}")
     return f
 
 

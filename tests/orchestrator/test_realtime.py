@@ -181,6 +181,14 @@ def test_cli_realtime_option():
             p.parse_args(["run", "x.toml", "--realtime", bad])
 
 
+def test_cli_realtime_before_the_scenario_says_where_to_put_it(capsys):
+    from uavcosim.cli import make_parser
+
+    with pytest.raises(SystemExit):
+        make_parser().parse_args(["run", "--realtime", "flight.toml"])
+    assert "got 'flight.toml' (a bare --realtime takes the next word as its FACTOR: put it after the scenario)" in capsys.readouterr().err
+
+
 def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
     """Through the API, with results.csv: every row released, none before its deadline (the one
     property that holds on any machine), the block and the summary line."""

@@ -25,6 +25,8 @@ import socket
 import time as _time
 from typing import Any
 
+import numpy as np
+
 from .model import MAVLINK_NAME_LEN, POSE_FIELDS, MavlinkSpec
 
 HEARTBEAT_S = 1.0  # wall-clock seconds between HEARTBEATs
@@ -126,7 +128,7 @@ class MavlinkHook:
         self.sig = sig
         self.out = out if out is not None else UdpOut(spec.host, spec.port)
         self.mav = mavlink2.MAVLink(self.out, srcSystem=spec.system_id, srcComponent=mavlink2.MAV_COMP_ID_AUTOPILOT1)
-        self.pose_idx = [_slot(system, layout, spec.pose[f]) for f in POSE_FIELDS]
+        self.pose_idx = np.array([_slot(system, layout, spec.pose[f]) for f in POSE_FIELDS], dtype=np.intp)
         est, _ = estimates_of(system, spec)  # the warnings about those left out: uavcosim.system's check
         self.estimates = [(name.encode("ascii"), _slot(system, layout, ref)) for name, ref in est.items()]
         h = system.scenario.step

@@ -16,6 +16,7 @@ first, so that what follows it (telemetry) goes out when the row is released.
 """
 from __future__ import annotations
 
+import gc
 from typing import Any, Protocol
 
 from .realtime import keep_up_warning
@@ -53,7 +54,12 @@ class Ticks:
 
 
 class PacingHook:
-    """A :class:`~uavcosim.engine.realtime.Pacer` as a hook: every row is released on its deadline."""
+    """A :class:`~uavcosim.engine.realtime.Pacer` as a hook: every row is released on its deadline.
+
+    While it paces, the objects that exist when the loop starts are frozen out of the cyclic
+    garbage collector (``gc.freeze``): a full collection walks every object of the process (fmpy,
+    numpy, ...) and took 130 ms here in the middle of a paced 10 s run; frozen, the collections see
+    only the objects made since (no full collection in the same run). ``close`` unfreezes them."""
 
     block = "realtime"
 
@@ -61,6 +67,7 @@ class PacingHook:
         self.pacer, self.step = pacer, step
 
     def first(self, k0: int) -> int:
+        gc.freeze()
         return k0
 
     def at(self, k: int, t: float) -> int:
@@ -74,4 +81,4 @@ class PacingHook:
         return keep_up_warning(self.report())
 
     def close(self) -> None:
-        pass
+        gc.unfreeze()

@@ -202,7 +202,11 @@ def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
         [components.s]
         fmu = "{tfmus['Source']}"
     """)
-    res = api.run_scenario(path, tmp_path / "out", plots=False)
+    import gc
+
+    frozen = []
+    res = api.run_scenario(path, tmp_path / "out", plots=False, progress=lambda k, n: frozen.append(gc.get_freeze_count()))
+    assert min(frozen) > 0 and gc.get_freeze_count() == 0  # the collector skips the old objects while pacing, then not
     block = json.loads((tmp_path / "out" / "metrics.json").read_text())["realtime"]
     assert res.status == "complete" and block == res.metrics["realtime"]
     assert block["factor"] == 10.0 and block["steps"] == 51 and block["expected_s"] == pytest.approx(0.05)

@@ -202,7 +202,7 @@ class Execution:
         """The loop's hooks this run asks for (engine/ticks.py): pacing first, then telemetry; None if none."""
         sc, hooks = self.sc, []
         if sc.realtime is not None:
-            hooks.append(PacingHook(Pacer(sc.realtime), sc.step))
+            hooks.append(PacingHook(Pacer(sc.realtime, sc.step)))
         if sc.mavlink.url is not None:
             from ..mavlink import MavlinkHook
 

@@ -12,10 +12,12 @@ is released at once (an *overrun*) and the next deadlines stay where they were: 
 behind catches up if it can, it never skips steps.
 
 Waiting: :func:`sleep_until` sleeps (``time.sleep``, which on Linux is ``clock_nanosleep`` on
-CLOCK_MONOTONIC) until ``SPIN_S`` before the deadline, then spins on the clock: a sleep alone
-wakes up some 50-100 us late (the kernel's timer slack and wake-up latency), the spin lands within
-a microsecond (measured: benchmarks/bench_realtime.py, docs/live.md). Sleeps are cut into slices
-of at most ``SLICE_S`` so that a signal (SIGINT, ...) ends a slow run within that time.
+CLOCK_MONOTONIC) until ``SPIN_S`` before the deadline (at most a quarter of the step's budget
+h / factor: a fast factor must not spin all the time, where SCHED_FIFO's real-time throttling
+would stop it for 50 ms a second), then spins on the clock: a sleep alone wakes up some 40-115 us
+late (the kernel's timer slack and wake-up latency), the spin lands within a microsecond
+(docs/live.md). Sleeps are cut into slices of at most ``SLICE_S`` so that a signal (SIGINT, ...)
+ends a slow run within that time.
 
 Pure logic: the clock and the sleep are parameters, so the tests drive a fake clock.
 """
@@ -91,11 +93,11 @@ class Pacer:
     measures each release: lateness (release - deadline), overruns (the deadline had passed
     when the row was ready), the busy time between releases (the computation of the steps)."""
 
-    def __init__(self, factor: float, *, clock: Callable[[], float] = _time.perf_counter,
+    def __init__(self, factor: float, step: float, *, clock: Callable[[], float] = _time.perf_counter,
                  sleep: Callable[[float], None] = _time.sleep, spin: float | None = None, late: float = LATE_S):
         if not factor > 0 or not math.isfinite(factor):
             raise ValueError(f"realtime factor must be a finite number > 0, got {factor!r}")
-        self.factor = factor
+        self.factor, self.step = factor, step  # step: the macro step h (s)
         self.clock, self.sleep, self.spin, self.late = clock, sleep, spin, late
         self.stats = LatenessStats()
         self.start: float | None = None  # the clock at the first release
@@ -121,7 +123,8 @@ class Pacer:
                 self.overruns += 1
             now = ready
         else:
-            now = sleep_until(deadline, self.clock, self.sleep, self.spin)
+            spin = SPIN_S if self.spin is None else self.spin
+            now = sleep_until(deadline, self.clock, self.sleep, min(spin, self.step / self.factor / 4))
         lateness = max(0.0, now - deadline)
         self.stats.add(lateness)
         if lateness > self.late:
@@ -129,7 +132,7 @@ class Pacer:
         self.released, self.t_last = now, t
         return lateness
 
-    def report(self, step: float) -> dict[str, Any]:
+    def report(self) -> dict[str, Any]:
         """metrics.json's ``realtime`` block (times in s)."""
         s = self.stats
         elapsed = (self.released - self.start) if self.start is not None else 0.0
@@ -147,7 +150,7 @@ class Pacer:
             "expected_s": expected,
             "elapsed_s": elapsed,
             "end_error_s": elapsed - expected,
-            "budget_per_step_s": step / self.factor,
+            "budget_per_step_s": self.step / self.factor,
             "busy_per_step_s": self.busy / releases if releases else 0.0,
         }
 

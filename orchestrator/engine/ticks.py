@@ -63,8 +63,8 @@ class PacingHook:
 
     block = "realtime"
 
-    def __init__(self, pacer, step: float):
-        self.pacer, self.step = pacer, step
+    def __init__(self, pacer):
+        self.pacer = pacer
 
     def first(self, k0: int) -> int:
         gc.freeze()
@@ -75,7 +75,7 @@ class PacingHook:
         return k + 1
 
     def report(self) -> dict[str, Any]:
-        return self.pacer.report(self.step)
+        return self.pacer.report()
 
     def warning(self) -> str | None:
         return keep_up_warning(self.report())

@@ -36,7 +36,7 @@ class FakeClock:
 
 def paced(factor=1.0, steps=100, h=0.005, work=lambda k: 0.001, **kw):
     fc = FakeClock(**kw)
-    pacer = Pacer(factor, clock=fc.clock, sleep=fc.sleep)
+    pacer = Pacer(factor, h, clock=fc.clock, sleep=fc.sleep)
     releases = []
     for k in range(steps + 1):
         if k:
@@ -51,7 +51,7 @@ def test_releases_on_absolute_deadlines_without_drift():
     start = rel[0]
     for k, r in enumerate(rel):  # each release within a few clock ticks after start + t_k, never before
         assert 0 <= r - (start + k * 0.005) < 5e-6, k
-    rep = pacer.report(0.005)
+    rep = pacer.report()
     assert rep["steps"] == 101 and rep["overruns"] == 0 and rep["steps_late"] == 0
     assert rep["expected_s"] == pytest.approx(0.5) and abs(rep["end_error_s"]) < 5e-6
     assert rep["lateness_max_s"] < 5e-6 and rep["lateness_p99_s"] <= rep["lateness_max_s"]
@@ -65,10 +65,19 @@ def test_sleep_stops_short_of_the_deadline_then_spins():
     assert 0 <= now - (100.0 + 0.004) < 2e-6  # the spin absorbed the sleep's overshoot
 
 
+def test_a_fast_factor_spins_at_most_a_quarter_of_its_budget():
+    fc = FakeClock(overshoot=0.0)
+    pacer = Pacer(10.0, 0.005, clock=fc.clock, sleep=fc.sleep)  # budget 0.5 ms: spin 0.125 ms, not 0.5
+    pacer.release(0.0)
+    fc.work(0.0001)
+    pacer.release(0.005)
+    assert fc.sleeps == [pytest.approx(0.0005 - 0.0001 - 0.000125, abs=3e-6)]
+
+
 def test_factor_divides_the_deadlines():
     pacer, rel = paced(factor=10.0, work=lambda k: 0.0001)
     assert all(0 <= r - (rel[0] + k * 0.0005) < 5e-6 for k, r in enumerate(rel))
-    assert pacer.report(0.005)["budget_per_step_s"] == pytest.approx(0.0005)
+    assert pacer.report()["budget_per_step_s"] == pytest.approx(0.0005)
 
 
 def test_a_slow_step_is_an_overrun_and_later_deadlines_stay_put():
@@ -79,7 +88,7 @@ def test_a_slow_step_is_an_overrun_and_later_deadlines_stay_put():
     assert rel[10] - (start + 0.050) == pytest.approx(0.007, abs=1e-5)
     assert rel[11] - (start + 0.055) == pytest.approx(0.003, abs=1e-5)
     assert 0 <= rel[12] - (start + 0.060) < 5e-6 and 0 <= rel[100] - (start + 0.5) < 5e-6
-    rep = pacer.report(0.005)
+    rep = pacer.report()
     assert rep["overruns"] == 2 and rep["steps_late"] == 2
     assert rep["lateness_max_s"] == pytest.approx(0.007, abs=1e-5)
     assert "2 of 101 steps" in keep_up_warning(rep) and "cannot run" not in keep_up_warning(rep)
@@ -87,7 +96,7 @@ def test_a_slow_step_is_an_overrun_and_later_deadlines_stay_put():
 
 def test_a_run_that_cannot_keep_up_says_so():
     pacer, rel = paced(factor=10.0, steps=50, work=lambda k: 0.002)  # 2 ms per step, 0.5 ms budget
-    rep = pacer.report(0.005)
+    rep = pacer.report()
     assert rep["overruns"] == 50 and rep["steps_late"] >= 49  # all but the first release
     assert rep["end_error_s"] == pytest.approx(50 * 0.0015, rel=0.01)
     w = keep_up_warning(rep)
@@ -95,7 +104,7 @@ def test_a_run_that_cannot_keep_up_says_so():
 
 
 def test_a_run_that_keeps_up_has_no_warning():
-    assert keep_up_warning(paced()[0].report(0.005)) is None
+    assert keep_up_warning(paced()[0].report()) is None
 
 
 def test_percentiles_are_within_their_bin_and_never_below():
@@ -128,7 +137,7 @@ def test_a_pending_signal_cuts_a_long_sleep(monkeypatch):
 def test_factor_must_be_positive():
     for bad in (0.0, -1.0, math.inf, math.nan):
         with pytest.raises(ValueError, match="realtime factor"):
-            Pacer(bad)
+            Pacer(bad, 0.005)
 
 
 SCENARIO = """

@@ -33,6 +33,8 @@ class Receiver(threading.Thread):
     def __init__(self, port: int):
         super().__init__(daemon=True)
         self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}")
+        # room for a few seconds of the stream: this thread competes for a CPU with the run it listens to
+        self.conn.port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         self.messages, self.done = [], threading.Event()
 
     def run(self):
@@ -127,9 +129,13 @@ def test_mavproxy_receives_the_stream(tmp_path):
         deadline = time.monotonic() + 60
         while not any("Waiting for heartbeat" in x for x in lines) and time.monotonic() < deadline:
             time.sleep(0.1)
-        proc = uavcosim(*RUN, "--mavlink", f"udpout:127.0.0.1:{port}", "--out", tmp_path / "run")
-        while not any("ARMED" in x for x in lines) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        # at x1 and 25 Hz (125 messages a wall second): MAVProxy, a Python program on a loaded machine,
+        # reads them all; at x4 and 50 Hz its socket buffer overflowed here and it lost some (UDP)
+        proc = uavcosim(*RUN[:4], "--realtime", "1", "--no-plots", "--mavlink", f"udpout:127.0.0.1:{port}", "--out", tmp_path / "run")
+        size = -1
+        while (not any("ARMED" in x for x in lines) or tlog.stat().st_size != size) and time.monotonic() < deadline:
+            size = tlog.stat().st_size if tlog.exists() else -1
+            time.sleep(0.5)  # until MAVProxy has logged everything it received
     finally:
         gs.terminate()
         gs.wait(30)
@@ -142,4 +148,4 @@ def test_mavproxy_receives_the_stream(tmp_path):
     while (m := log.recv_match(type=list(got))) is not None:
         if m.get_srcSystem() == 1:  # ours, not what MAVProxy itself sent
             got[m.get_type()].append(m)
-    assert_pose_matches(got["ATTITUDE"], got["LOCAL_POSITION_NED"], tmp_path / "run", EXPECTED_MS)
+    assert_pose_matches(got["ATTITUDE"], got["LOCAL_POSITION_NED"], tmp_path / "run", list(range(0, 2001, 40)))

@@ -268,3 +268,4 @@ def test_a_run_that_cannot_keep_up_warns_in_metrics_json(write_scenario, tfmus, 
     assert res.status == "complete" and block["overruns"] == 50 and block["busy_per_step_s"] > block["budget_per_step_s"]
     warning = [w for w in doc["warnings"] if w.startswith("realtime x1e+06:")]
     assert len(warning) == 1 and "this machine cannot run this system at x1e+06" in warning[0] and warning == [w for w in said if "realtime" in w]
+

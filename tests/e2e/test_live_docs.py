@@ -67,3 +67,13 @@ def test_the_mavlink_example_is_a_valid_section(tmp_path):
     sc = load_scenario(path)
     assert sc.mavlink.url == "udpout:127.0.0.1:14550" and sc.mavlink.rate_hz == 25.0 and sc.mavlink.system_id == 1
     assert sc.mavlink.pose["psi"] == "plant.psi" and sc.mavlink.estimates is None
+
+
+def test_the_benchmark_the_section_quotes_runs_and_prints_its_figures():
+    assert "python benchmarks/bench_realtime.py" in PACING
+    proc = subprocess.run([sys.executable, "benchmarks/bench_realtime.py", "--stop-time", "0.5", "--factor", "10"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode in (0, 1), proc.stderr  # 1: the targets were not met (a loaded machine), said on stdout
+    out = proc.stdout
+    assert "x10    complete: 101 rows released in" in out and "lateness p50" in out and "busy" in out, out
+    assert ("targets met" in out) == (proc.returncode == 0)

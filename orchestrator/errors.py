@@ -41,8 +41,11 @@ class ComponentDiverged(RunError):
 class Terminated(RunError):
     """A component ended the simulation: FMI 2.0 ``fmi2DoStep`` returned fmi2Discard and
     ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, or FMI 3.0 ``fmi3DoStep`` returned
-    ``terminateSimulation = true``. The run ends ``terminated`` at ``t`` (the start of that macro
-    step), keeping every row up to it; not a failure (exit 0). The message names the component."""
+    ``terminateSimulation = true``. ``t`` is the time the component reached (FMI 2.0:
+    ``fmi2LastSuccessfulTime``, else the start of that step; FMI 3.0: the end of the completed
+    step). The run ends ``terminated``: every row up to the start of that macro step, then one at
+    ``t`` with the component's outputs read there (engine/execution.py); not a failure (exit 0).
+    The message names the component."""
 
     exit_code = 0
 

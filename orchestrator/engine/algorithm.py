@@ -10,12 +10,17 @@ and a recorded row is ``sig[record_index]``.
 
 Semantics (see docs/scenario-format.md, "Coupling and delays"):
 
-* t_k = t0 + k*h from the integer k, never accumulated;
+* t_k = t0 + k*h from the integer k, never accumulated, except t_N = stop_time exactly; each
+  call is ``doStep(t_k, t_{k+n} - t_k)`` (n the component's ratio), so the last step of every
+  component ends exactly at stop_time and each step starts where the previous one ended (for
+  t0 >= 0 the difference is exact, Sterbenz; the FMI convention fmpy follows): a constant h
+  would end the last step at 10.000000000000002 for a 10 s run at 5 ms, which an FMU that
+  refuses to step past its stop time (OpenModelica 1.20) answers with fmi2Error;
 * non-feedthrough components (state outputs) write their outputs into a *next* buffer that is
   committed when the macro step is over: consumers always read their value at t_k;
 * Gauss-Seidel: feedthrough producers step before their consumers (fresh value); Jacobi: all read
   the values at the start of the macro step, then all step;
-* a component with step n*h is called every n-th macro step with ``doStep(t_k, n*h)``.
+* a component with step n*h is called every n-th macro step with ``doStep(t_k, t_{k+n} - t_k)``.
 
 Row k of the results holds, at t_k: the inputs as set at step k, the outputs of non-feedthrough
 components at t_k, and the outputs feedthrough components computed at step k (held over
@@ -242,10 +247,10 @@ def record_row(recorder, sig: np.ndarray, rec_idx: np.ndarray, slow_rec: list, t
     recorder.nb = nb + 1
 
 
-def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps: int, jacobi: bool,
+def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps: int, t_stop: float, jacobi: bool,
              recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState,
              k_start: int = 0, save_k: int = -1, on_save=None) -> str | None:
-    """The macro steps k_start .. n_steps-1: the one FMI call sequence. Returns the divergence message
+    """The macro steps k_start .. n_steps-1 (t_{n_steps} = ``t_stop``): the one FMI call sequence. Returns the divergence message
     (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed; a signal
     (:data:`uavcosim.interrupts.STOP`, set by the handler) raises Interrupted after the step it came in.
     At step ``save_k`` (before anything of it happens) ``on_save(k)`` writes a checkpoint and
@@ -263,6 +268,11 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
     take = np.take
     t_c = ctypes.c_double(0.0)
     ONE = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
+    h_c = ctypes.c_double(h)  # t_{k+1} - t_k, shared by the components stepping every macro step
+    for cp in order:
+        if cp.ratio == 1:
+            cp.H_c = h_c
+    last = n_steps - 1
     state.k_done = k_start
     stop = STOP
     state.loop_t0 = _time.perf_counter()
@@ -270,13 +280,16 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
         if k == save_k:
             save_k = on_save(k)
         t = t0 + k * h
+        h_c.value = (t0 + (k + 1) * h if k < last else t_stop) - t
         if jacobi:
             for cp in order:
                 if cp.n_in and k % cp.ratio == 0:
                     transfer(cp, sig, k, t)
         for cp in order:
-            if cp.ratio > 1 and k % cp.ratio:
-                continue
+            if cp.ratio > 1:
+                if k % cp.ratio:
+                    continue
+                cp.H_c.value = (t0 + (k + cp.ratio) * h if k + cp.ratio < n_steps else t_stop) - t
             if cp.n_in:
                 if not jacobi:
                     sig[cp.in_dst] = sig[cp.in_src]
@@ -294,21 +307,21 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
             code = cp.b_step(cp.cv, t_c, cp.H_c, ONE)
             if code:
                 if code > 1:
-                    raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H:g})", code, t)
+                    raise cp.inst.fail(f"fmi2DoStep(t = {t:.9g}, h = {cp.H_c.value:g})", code, t)
                 cp.inst.warn_calls += 1
             if cp.n_out:
                 code = cp.b_get(cp.cv, cp.out_vr, cp.n_out_c, cp.out_buf)
                 if code:
                     if code > 1:
-                        raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H)
+                        raise cp.inst.fail("fmi2GetReal (outputs)", code, t + cp.H_c.value)
                     cp.inst.warn_calls += 1
             if cp.io_out:
-                get_io(cp, sig, t + cp.H)
+                get_io(cp, sig, t + cp.H_c.value)
             if cp.n_extra:
                 code = cp.b_get(cp.cv, cp.extra_vr, cp.n_extra_c, cp.extra_buf)
                 if code:
                     if code > 1:
-                        raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H)
+                        raise cp.inst.fail("fmi2GetReal (recorded variables)", code, t + cp.H_c.value)
                     cp.inst.warn_calls += 1
         if k % rec_every == 0:
             nb = recorder.nb
@@ -329,7 +342,7 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
                 sig[lo:hi] = sig[nlo:nhi]
         state.k_done = k + 1
         if stop.signum:
-            raise Interrupted(stop.signum, f"at t = {t0 + (k + 1) * h:.9g} s, after {k + 1} macro steps")
+            raise Interrupted(stop.signum, f"at t = {t + h_c.value:.9g} s, after {k + 1} macro steps")
         if progress is not None and k % prog_every == 0:
             progress(k, n_steps)
     return None

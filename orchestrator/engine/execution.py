@@ -56,6 +56,7 @@ class ExecutionResult:
     checkpoints: list[str] = field(default_factory=list)  # checkpoint files written
     resumed_from: dict[str, Any] | None = None  # {"checkpoint": path, "time": t} of a resumed run
     rows: int = 0  # rows recorded
+    last_row_time: float | None = None  # the time of the last row (None: no row), what messages quote
     results_csv: Path | None = None
     store: ColumnStore | None = None
 
@@ -88,6 +89,7 @@ class _Outcome:
     def __init__(self):
         self.status, self.message = "complete", ""
         self.k_done = 0
+        self.t_end: float | None = None  # the time reached, when not t_{k_done} (a component ended the run there)
         self.loop_time = 0.0
         self.profile: dict[str, Any] | None = None
 
@@ -143,7 +145,7 @@ class Execution:
 
     def run(self) -> ExecutionResult:
         sc = self.sc
-        t0, h, N = sc.start_time, sc.step, sc.n_steps
+        N = sc.n_steps
         wall0 = _time.perf_counter()
         insts: dict[str, Instance] = {}
         manipulators = Manipulators(self.system)
@@ -185,9 +187,11 @@ class Execution:
         return ExecutionResult(
             status=out.status, message=out.message, columns=columns, rows_in_memory=data,
             wall_time=_time.perf_counter() - wall0, rows=recorder.n_flushed if recorder is not None else 0,
+            last_row_time=recorder.t_last if recorder is not None else None,
             results_csv=self.out_dir / RESULTS_CSV if self.results_csv else None,
             store=recorder.store if recorder is not None else None,
-            steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
+            steps_done=out.k_done, n_steps=N, t_end=out.t_end if out.t_end is not None else self._time(out.k_done),
+            order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **checkpoints,
         )
@@ -197,15 +201,20 @@ class Execution:
         if ck is None:
             return {}
         for t in ck.unwritten():
-            self._warn(f"no checkpoint at t = {t:g} s: the run ended at t = {time_at(self.sc.start_time, self.sc.step, k_done):g} s")
+            self._warn(f"no checkpoint at t = {t:g} s: the run ended at t = {self._time(k_done):g} s")
         resumed = None if ck.resume is None else {"checkpoint": str(ck.resume.path), "time": ck.resume.time}
         return {"checkpoints": [str(p) for p in ck.written], "resumed_from": resumed}
+
+    def _time(self, k: int) -> float:
+        """The communication point t_k: t0 + k h, and exactly stop_time at the end (algorithm.py)."""
+        sc = self.sc
+        return sc.stop_time if k == sc.n_steps else time_at(sc.start_time, sc.step, k)
 
     def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> None:
         """Bind, initialise, loop, record the final row; the outcome goes into ``out``."""
         sc, layout = self.sc, self.layout
         t0, h, N = sc.start_time, sc.step, sc.n_steps
-        tf = time_at(t0, h, N)
+        tf = sc.stop_time
         slots, sig = algorithm.bind(self.system, layout, insts, manipulators)
         profiler = None
         if self.profile:
@@ -229,7 +238,7 @@ class Execution:
             state.k_done = k0
         bad = ended = None
         try:
-            bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
+            bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N, t_stop=tf,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state,
                                      k_start=k0, save_k=save_k, on_save=on_save)
@@ -240,19 +249,44 @@ class Execution:
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
         if bad is None:  # the final row, at t_stop (or when a component ended the run)
-            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else time_at(t0, h, state.k_done))
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else self._time(state.k_done))
+            if ended is not None:
+                out.t_end = self._row_where_it_ended(state.k_done, ended, slots, sig, recorder, rec_idx, slow_rec)
             bad = recorder.check_and_flush()
             if self.progress is not None and ended is None:
                 self.progress(N, N)
         else:
             recorder.flush()
         if bad:
-            out.status, out.message = "diverged", f"diverged: {bad}"
+            out.status, out.message, out.t_end = "diverged", f"diverged: {bad}", None
             out.k_done = int(round((recorder.bad_t - t0) / h))
         elif ended is not None:
             out.status, out.message = "terminated", str(ended)
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
+
+    def _row_where_it_ended(self, k: int, ended: Terminated, slots, sig, recorder, rec_idx, slow_rec) -> float | None:
+        """The row of a component that ended the run after reaching a time beyond t_k (the
+        Reference-FMUs' Stair: fmi2LastSuccessfulTime 9 s on its step from 8.99 s; FMI 3.0: the
+        completed step): its outputs and recorded variables read there, as FMI 2.0 says and fmpy
+        does; every other column as in the row at t_k before it (the others have not reached that
+        time). Returns the time of that row, or None when the component stayed at t_k."""
+        cp = slots.get(ended.component)
+        t_k = self._time(k)
+        t_next = self._time(min(k + (cp.ratio if cp is not None else 1), self.sc.n_steps))
+        t = ended.t
+        if cp is None or t is None or not t_k < t <= t_next:
+            return None
+        if cp.n_out:
+            cp.inst.check(cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf), "fmi2GetReal (outputs where it ended)", t)
+        if cp.io_out:
+            algorithm.get_io(cp, sig, t)
+        if not cp.ft:
+            sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
+        if cp.n_extra:
+            cp.inst.check(cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf), "fmi2GetReal (recorded variables)", t)
+        algorithm.record_row(recorder, sig, rec_idx, slow_rec, t)
+        return t
 
     def _on_error(self, exc: BaseException, out: _Outcome) -> BaseException | None:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""

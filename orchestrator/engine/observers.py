@@ -28,8 +28,10 @@ class Recorder:
                  keep: bool = True, store: ColumnStore | None = None):
         rows = rows or self.FLUSH_ROWS
         self.columns = columns
-        self.batch = np.empty((rows, len(columns)))
-        self.rows = [self.batch[i, 1:1 + n_recorded] for i in range(rows)]  # preallocated row views
+        # room for `rows` and 2 more: the final row and the row where a terminating component
+        # ended (engine/execution.py), both recorded after the loop's last flush
+        self.batch = np.empty((rows + 2, len(columns)))
+        self.rows = [self.batch[i, 1:1 + n_recorded] for i in range(rows + 2)]  # preallocated row views
         self.tcol = self.batch[:, 0]
         self.size = rows
         self.bound = bound
@@ -38,6 +40,7 @@ class Recorder:
         self.keep = keep
         self.store = store
         self.n_flushed = 0  # rows handed on so far
+        self.t_last: float | None = None  # the time of the last row handed on
         self.nb = 0  # rows filled
         self.checked = 0  # rows already checked for divergence
         self.handed = 0  # rows already handed to the writer (at each check: a crash loses at most CHECK_ROWS)
@@ -90,6 +93,7 @@ class Recorder:
         """Rows that leave the batch: counted, stored, written (from row ``handed`` on: those
         before are with the writer already) and, if ``keep``, kept in memory."""
         self.n_flushed += len(blk)
+        self.t_last = float(blk[-1, 0])
         if self.store is not None:
             self.store.append(blk)
         try:

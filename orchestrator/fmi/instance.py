@@ -169,10 +169,13 @@ class Instance:
         st = f" with status {status} ({label})" if status is not None else ""
         head = f"component '{self.name}' ({self.cm.path.name})"
         if status == 2 and what.startswith("fmi2DoStep"):
-            if not self.failure_logged and self._status_query("getBooleanStatus", FMI2_TERMINATED):
-                return Terminated(f"{head} ended the simulation at t = {t:.9g} s "
-                                  "(fmi2DoStep: fmi2Discard, fmi2Terminated = true)", self.name, t)
+            terminated = not self.failure_logged and self._status_query("getBooleanStatus", FMI2_TERMINATED)
             last = self._status_query("getRealStatus", FMI2_LAST_SUCCESSFUL_TIME)
+            if terminated:  # the row of the time it reached is kept (FMI 2.0: outputs valid at fmi2LastSuccessfulTime)
+                reached = last if isinstance(last, float) and math.isfinite(last) and last >= t else t
+                said = f", fmi2LastSuccessfulTime = {last:.9g} s" if last is not None else ""
+                return Terminated(f"{head} ended the simulation at t = {reached:.9g} s "
+                                  f"({what}: fmi2Discard, fmi2Terminated = true{said})", self.name, reached)
             if last is not None:
                 st += f", fmi2LastSuccessfulTime = {last:.9g} s"
         text = f"{head}: {what} failed{st} {when}; {self.log_text()}"

@@ -192,8 +192,11 @@ class Instance3(Instance):
             if event.value:
                 raise self.fail(f"fmi3DoStep(t = {t:.9g}, h = {h_c.value:g}) asked for event handling (eventHandlingNeeded = true); "
                                 "uavcosim does not use event mode (instantiated with eventModeUsed = false)", None, t)
+            # the step is complete (only an early return stops short): the FMU reached t + h
+            reached = t + h_c.value
             raise Terminated(f"component '{self.name}' ({self.cm.path.name}) ended the simulation: fmi3DoStep(t = {t:.9g}, "
-                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s", self.name, t)
+                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {reached:.9g} s",
+                             self.name, reached)
 
         return do_step
 

@@ -58,6 +58,9 @@ def build_all(dest: Path) -> dict[str, Path]:
     ib = build("IntBool", raw)
     shutil.copy(ib, dest / "IntBool.fmu")
     out["IntBool"] = dest / "IntBool.fmu"
+    cl = build("CallLog", raw)
+    shutil.copy(cl, dest / "CallLog.fmu")
+    out["CallLog"] = dest / "CallLog.fmu"
     fixed = build("FixedStep", raw, canHandleVariableCommunicationStepSize=False)
     shutil.copy(fixed, dest / "FixedStep.fmu")
     out["FixedStep"] = dest / "FixedStep.fmu"

@@ -224,11 +224,13 @@ def test_terminate_simulation_ends_the_run_as_terminated_with_exit_0(scenario, t
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["status"] == "terminated"
     assert "component 'term' (Terminate3.fmu) ended the simulation" in doc["message"]
-    assert "terminateSimulation = true; the run ends at t = 0.02 s" in doc["message"]
+    assert "fmi3DoStep(t = 0.02, h = 0.005) returned terminateSimulation = true; the run ends at t = 0.025 s" in doc["message"]
     with open(out / "results.csv") as f:
         rows = [row for row in csv.reader(f) if row and not row[0].startswith("#")]
-    # the one convention of errors.Terminated (FMI 2.0 too): every row up to t_k, the last at t_k
-    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015, 0.02]
+    # the one convention of errors.Terminated (FMI 2.0 too): every row up to t_k, then the row at the
+    # time the component reached (its step is complete: t_k + h), as fmpy keeps it
+    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015, 0.02, 0.025]
+    assert doc["simulated_time_s"] == 0.025
     assert not (out / "INCOMPLETE").exists()  # a normal end
     assert "terminated" in capsys.readouterr().out
 

@@ -14,6 +14,7 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 """
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -127,6 +128,22 @@ def validate(path_or_scenario: Path | str | Scenario, **kw) -> list[Problem]:
     return v.problems + ([Problem("warning", w) for w in v.plan.warnings] if v.plan is not None else [])
 
 
+def check_fmu_dir_option(fmu_dir) -> None:
+    """A folder of built FMUs the user named (``--fmu-dir``, or ``UAVCOSIM_FMU_DIR``) must exist;
+    only the default, ``build/fmus``, is created (and filled by the builder) when missing, as a
+    first ``uavcosim run`` in a fresh checkout needs. Why: a named folder that does not exist is
+    far more often a typo or another machine's path than a wish to rebuild every component
+    into a new folder, which costs a minute and hides the mistake. InputError otherwise."""
+    from .model import DEFAULT_FMU_DIR
+
+    d = resolve_fmu_dir(fmu_dir)
+    if d.exists() or d.resolve() == DEFAULT_FMU_DIR.resolve():  # the default, also when named
+        return
+    named = f"--fmu-dir {fmu_dir}" if fmu_dir else f"UAVCOSIM_FMU_DIR={d}"
+    raise InputError(f"{named}: no such folder; expected the folder of the built FMUs (`uavcosim build --out {d}` "
+                     f"makes one; without --fmu-dir or UAVCOSIM_FMU_DIR, {DEFAULT_FMU_DIR} is created as needed)")
+
+
 def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -> None:
     """Let ``builder`` build the scenario's bare-named components, then insist that each exists."""
     fmu_dir = resolve_fmu_dir(fmu_dir)
@@ -145,10 +162,15 @@ def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -
         )
 
 
-def check_out_dir(out: Path) -> None:
-    """The output folder is a folder we can write (or can be created), before anything runs."""
+def check_out_dir(out: Path, files: Iterable[str] = ()) -> None:
+    """The output folder is a folder we can write (or can be created), and none of the run's
+    ``files`` in it is a folder (the run replaces them), before anything runs."""
     import os
 
+    for name in files:
+        if (out / name).is_dir():
+            raise InputError(f"--out {out}: {out / name} is a folder; the run writes a file of that name there "
+                             "(move the folder away, or choose another --out)")
     for p in (out, *out.parents):
         if p.exists():
             if not p.is_dir():
@@ -181,7 +203,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True) -> RunResult:
+                 results_csv: bool = True, on_abandon: Callable[[RunResult], int] | None = None) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -194,30 +216,53 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
     ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it).
 
+    An FMU call in this process that does not return, when a signal came (a grace period of
+    ``engine.watchdog.GRACE`` s) or beyond ``[simulation] step_timeout``, cannot be abandoned: the
+    watchdog writes every output as for a run that ended there (status ``interrupted`` or
+    ``failed``, naming the component and the call), releases the folder, calls
+    ``on_abandon(result)`` (in its own thread; default: the message on stderr) and ends the
+    process with the code it returns (default 128 + N for signal N, else 1).
+
     ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
     written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
     scenario and FMUs to continue from, bit-identically (docs/checkpoints.md). Both are checked
     before anything is instantiated (InputError naming the component, the time or what differs).
     A run with checkpoints keeps its rows in memory (a checkpoint holds them all); others with an
     ``out_dir`` keep only the columns metrics and plots need (engine/observers.ColumnStore)."""
-    from . import run_outputs
+    from . import interrupts, run_outputs
     from .engine import Execution
     from .engine.checkpoint import prepare
-    from .folder_lock import FolderLock
+    from .folder_lock import LOCK_FILE, FolderLock
     from .interrupts import deferred
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
-    check_out_dir(out)
+    check_out_dir(out, run_outputs.files(sc) + [LOCK_FILE])
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
     checkpoints = prepare(system, out, save_state_at, resume_from)
+    lock = FolderLock(out)
+
+    def abandoned(res) -> int:  # the watchdog's thread: the run's own thread hangs in an FMU call
+        try:
+            with deferred():
+                doc = run_outputs.finish(out, system, res, plots=plots)
+        finally:
+            if res.store is not None:
+                res.store.remove()
+            lock.release()
+        result = RunResult(res.status, res.message, doc, res.wall_time, out, res)
+        if on_abandon is not None:
+            return on_abandon(result)
+        print(f"uavcosim: {res.message}", file=sys.stderr)
+        return 128 + interrupts.STOP.signum if res.status == "interrupted" and interrupts.STOP.signum else 1
+
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv)
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, on_abandon=abandoned)
     if results_csv:
         raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
-    with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it
+    with lock:  # one run per folder: a second one is refused (InputError) before touching it
         run_outputs.prepare(out, sc)
         try:
             res = execution.run()

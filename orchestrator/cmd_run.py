@@ -14,7 +14,7 @@ from pathlib import Path
 
 from . import api
 from .cmd_build import cli_builder
-from .errors import RunError
+from .errors import RunError, UavcosimError
 from .interrupts import STOP, Interrupted
 from .model import COUPLINGS, ISOLATIONS
 from .problems import raise_if_errors
@@ -120,6 +120,7 @@ def run(args) -> int:
         faulthandler.enable()  # an FMU that crashes this process: at least the Python stack on stderr
     except (AttributeError, ValueError, OSError):  # stderr without a file descriptor (captured)
         pass
+    api.check_fmu_dir_option(args.fmu_dir)
     # what validate would say, its warnings too (the plan's come from the run itself)
     v = api.check_scenario(args.scenario, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
                            coupling=args.coupling, builder=cli_builder, allow_large_output=args.allow_large_output,
@@ -129,25 +130,47 @@ def run(args) -> int:
     if not quiet:
         for p in v.problems:
             print(f"uavcosim run: {p}", file=sys.stderr)
+
+    def abandoned(res) -> int:  # the watchdog's thread, the run's own hanging in an FMU call (api.run_scenario)
+        prog.close()
+        try:
+            return report(res, out, quiet)
+        except UavcosimError as exc:
+            print(f"uavcosim run: error: {exc}", file=sys.stderr)
+            return exc.exit_code
+
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder,
                                save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
-                               allow_large_output=args.allow_large_output)
+                               allow_large_output=args.allow_large_output, on_abandon=abandoned)
     finally:
         prog.close()
+    return report(res, out, quiet)
+
+
+def _kept(res, out: Path, what: str = "") -> str:
+    """'results up to t = <the last row's time> s are in OUT' (or that no row was recorded)."""
+    t = res.execution.last_row_time
+    if t is None:
+        return f"no rows were recorded (outputs in {out})"
+    return f"results up to t = {t:g} s{what} are in {out}"
+
+
+def report(res, out: Path, quiet: bool) -> int:
+    """The summary and the outcome of a run; its exit code (a failed run raises RunError)."""
     if not quiet:
         print(summary(res.metrics, out))
     if res.status == "failed":
-        raise RunError(f"{res.message}\n(results up to t = {res.t_end:g} s are in {out}; metrics.json says status 'failed')")
+        raise RunError(f"{res.message}\n({_kept(res, out)}; metrics.json says status 'failed')")
     if res.status == "terminated":
-        print(f"uavcosim run: {res.message}; results up to t = {res.t_end:g} s are in {out}", file=sys.stderr)
+        print(f"uavcosim run: {res.message}; {_kept(res, out)}", file=sys.stderr)
     if res.status == "diverged":
-        print(f"uavcosim run: {res.message}; results up to the divergence are in {out}", file=sys.stderr)
+        print(f"uavcosim run: {res.message}; {_kept(res, out, ' (the divergence)')}", file=sys.stderr)
         return EXIT_DIVERGED
     if res.status == "interrupted" or STOP.signum:  # a signal after the loop: the outputs are complete
         exc = Interrupted(STOP.signum)
-        print(f"uavcosim run: {res.message if res.status == 'interrupted' else exc}; the results computed "
-              f"up to t = {res.t_end:g} s are in {out} (metrics.json says status '{res.status}')", file=sys.stderr)
+        print(f"uavcosim run: {res.message if res.status == 'interrupted' else exc}; {_kept(res, out)} "
+              f"(metrics.json says status '{res.status}')", file=sys.stderr)
         return exc.exit_code
     return 0

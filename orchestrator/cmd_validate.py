@@ -1,7 +1,8 @@
 """``uavcosim validate SCENARIO``: check a scenario against its FMUs without instantiating anything.
 
 Prints every problem (errors and warnings) at once, then the derived stepping order and the
-connections that carry a step of delay. Exit 1 if there is any error.
+connections that carry a step of delay. Exit 2 if there is any error: the code `uavcosim run`
+ends with for the same bad input (a missing file, an invalid key), so a script can use either.
 """
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from . import api
 from .cmd_build import cli_builder
 from .errors import InputError
 from .model import COUPLINGS
+
+EXIT_BAD_INPUT = 2  # as `run` (errors.InputError.exit_code)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,11 +37,12 @@ def run(args) -> int:
         except InputError as exc:  # unreadable file: report and go on with the others
             print(f"error: {exc}")
             print(f"{path}: 1 error(s), 0 warning(s)")
-            rc = max(rc, 1)
+            rc = max(rc, EXIT_BAD_INPUT)
     return rc
 
 
 def _validate_one(args, path) -> int:
+    api.check_fmu_dir_option(args.fmu_dir)
     v = api.check_scenario(path, fmu_dir=args.fmu_dir, overrides=args.set, step=args.step, stop_time=args.stop_time,
                            coupling=args.coupling, builder=None if args.no_build else cli_builder,
                            allow_large_output=args.allow_large_output)
@@ -50,7 +54,7 @@ def _validate_one(args, path) -> int:
         _print_plan(v.system, v.plan)
     n_err = len(v.errors)
     print(f"{path}: {n_err} error(s), {len(v.problems) - n_err} warning(s)")
-    return 1 if n_err else 0
+    return EXIT_BAD_INPUT if n_err else 0
 
 
 def _print_plan(system, plan) -> None:

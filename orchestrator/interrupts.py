@@ -10,8 +10,10 @@ is loaded (start-up: reading, building, checking) the handler raises :class:`Int
 which the CLI prints as a message, not a traceback.
 
 A second signal of the same kind ends the process at once (the handler restores the default
-action): the way out of an FMU that hangs in this process. The forked results writer keeps the
-rows it received.
+action); the forked results writer keeps the rows it received. While an FMU call in this process
+does not return, the handler cannot run at all: the watchdog (engine/watchdog.py) hears the
+signal and, after its grace period (or at once on a second signal), ends the run with its
+outputs written.
 """
 from __future__ import annotations
 
@@ -95,6 +97,12 @@ def deferred() -> Iterator[None]:
         yield
     finally:
         STOP.immediate = before
+
+
+def installed() -> bool:
+    """Are our handlers in place (:func:`handled`, the CLI)? Then a signal is the user's wish to
+    end the run, which the watchdog (engine/watchdog.py) carries out when an FMU call hangs."""
+    return signal.getsignal(signal.SIGTERM) is _handler
 
 
 def check(where: str) -> None:

@@ -9,14 +9,28 @@ import numpy as np
 
 from . import metrics as _metrics
 from .model import Scenario
-from .results import FAULT_EVENTS_CSV, METRICS_JSON, RESULTS_CSV, clear_incomplete, mark_incomplete, write_metrics
+from .results import (
+    FAULT_EVENTS_CSV,
+    INCOMPLETE_MARKER,
+    METRICS_JSON,
+    RESULTS_CSV,
+    clear_incomplete,
+    mark_incomplete,
+    write_metrics,
+)
+
+
+def files(sc: Scenario) -> list[str]:
+    """The files a run of ``sc`` writes into its folder."""
+    return [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON, INCOMPLETE_MARKER] + [p.file for p in sc.plots]
 
 
 def prepare(out_dir: Path, sc: Scenario) -> None:
     """Remove a previous run's files (never leave them beside this one's) and mark the run in progress."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON] + [p.file for p in sc.plots]:
-        (out_dir / stale).unlink(missing_ok=True)
+    for stale in files(sc):
+        if stale != INCOMPLETE_MARKER:
+            (out_dir / stale).unlink(missing_ok=True)
     mark_incomplete(out_dir, "run in progress (or interrupted)")
 
 

@@ -22,7 +22,7 @@ from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared
 from .fmi.types import kind as type_kind
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
-from .problems import Problem, errors_of, raise_if_errors, suggest
+from .problems import Problem, errors_of, file_of, raise_if_errors, suggest
 
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")  # FMI 2.0; FMI 3.0 types: fmi/types.py
 SETTABLE_CAUSALITIES = ("parameter", "input")
@@ -436,20 +436,63 @@ class _Checker:
                         problems.append(Problem("error", f"{sc.where('faults', f.index, 'delay')}: the consumer '{cons.name}' samples every {cons.step:g} s; a delay of {delay:g} s is not a multiple of that"))
 
     def times(self) -> None:
-        """Times outside the run: legal, but probably not what was meant (warnings)."""
+        """Times against the run [t0, tf]. A time that makes a fault never act (a start or an
+        event after the stop time, an end before the start) or a metric or plot window without a
+        sample of the run is an error when the same file sets that bound of the run: the file
+        contradicts itself (a "fault" run that is a nominal one, a null metric). When the bound
+        comes from elsewhere (a scenario that extends it, ``--stop-time``/``--set``, a campaign)
+        the run is a shortened one on purpose: a warning, which the run also records in
+        metrics.json (``warnings``). So is every time the run only clips (a fault from before the
+        start or until after the stop, an event after the last macro step's start, a window
+        reaching beyond the run)."""
         sc, problems = self.sc, self.problems
         t0, tf = sc.start_time, sc.stop_time
+        run = f"the run [{t0:g}, {tf:g}] s"
+        stop_file, start_file = (file_of(sc.provenance, ("simulation", k), sc.path) for k in ("stop_time", "start_time"))
+
+        def never(key: tuple, bound_file: Path, what: str) -> None:
+            own = file_of(sc.provenance, key, sc.path) == bound_file
+            where = sc.where(*key)
+            if own:
+                problems.append(Problem("error", f"{where}: {what} in {run}"))
+            else:
+                problems.append(Problem("warning", f"{where}: {what} in {run} ({bound_file.name if bound_file.suffix else bound_file} "
+                                                   "sets that bound: a shortened run)"))
+
+        # a fault acts at the first communication point t_k >= t at which its consumer takes its
+        # inputs: none after the last macro step's t_{N-1} (t_N = stop_time starts no step)
+        tol = 1e-9 * sc.step
+        last = t0 + (sc.n_steps - 1) * sc.step
         for f in sc.faults:
-            times = [("start", f.start), ("end", f.end)] + [(f"events[{j}].t", e.time) for j, e in enumerate(f.events)]
-            for key, t in times:
-                if t is not None and not (t0 <= t <= tf):
-                    problems.append(Problem("warning", f"{sc.where('faults', f.index, *key.split('.'))}: t = {t:g} s is outside the run [{t0:g}, {tf:g}] s"))
-        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking)):
-            for j, g in enumerate(group):
-                wins = [g.window] if kind == "fitness" else (g.windows or [])
-                for w in wins:
-                    if w is not None and (w[0] < t0 - 1e-12 or w[1] > tf + 1e-12):
-                        problems.append(Problem("warning", f"{sc.where('metrics', kind, j)}: window [{w[0]:g}, {w[1]:g}] s is not inside the run [{t0:g}, {tf:g}] s"))
+            for key, t in [(("start",), f.start)] + [(("events", j, "t"), e.time) for j, e in enumerate(f.events)]:
+                key = ("faults", f.index) + key
+                if t is None:
+                    continue
+                if t > tf + tol:
+                    never(key, stop_file, f"t = {t:g} s is after the stop time: the fault would never act")
+                elif t > last + tol:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s takes effect at no step: the last "
+                                                       f"macro step of {run} starts at t = {last:.6g} s"))
+                elif t < t0 - tol:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s is before {run}: it takes effect at its start"))
+            if f.end is not None and f.end < t0 - tol:
+                never(("faults", f.index, "end"), start_file, f"t = {f.end:g} s is before the start time: the fault would never act")
+            elif f.end is not None and f.end > tf + tol:
+                problems.append(Problem("warning", f"{sc.where('faults', f.index, 'end')}: t = {f.end:g} s is after {run}: "
+                                                   "the fault acts until its end"))
+        windows = [(("metrics", kind, j), w) for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking))
+                   for j, g in enumerate(group) for w in ([g.window] if kind == "fitness" else (g.windows or []))]
+        windows += [(("plots", j, "window"), p.window) for j, p in enumerate(sc.plots)]
+        for key, w in windows:
+            if w is None:
+                continue
+            if w[0] > tf + 1e-12:
+                never(key, stop_file, f"window [{w[0]:g}, {w[1]:g}] s has no sample (after the stop time)")
+            elif w[1] < t0 - 1e-12:
+                never(key, start_file, f"window [{w[0]:g}, {w[1]:g}] s has no sample (before the start time)")
+            elif w[0] < t0 - 1e-12 or w[1] > tf + 1e-12:
+                problems.append(Problem("warning", f"{sc.where(*key)}: window [{w[0]:g}, {w[1]:g}] s is not inside {run}: "
+                                                   f"only its part [{max(w[0], t0):g}, {min(w[1], tf):g}] s has samples"))
 
     def references(self) -> None:
         """Recorded, metric and plotted variables exist."""

@@ -9,6 +9,7 @@ the run ``failed``, a value beyond the divergence bound ``diverged``.
 """
 from __future__ import annotations
 
+import sys
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,7 +20,7 @@ import numpy as np
 
 from .. import interrupts
 from ..errors import ComponentDiverged, RunError, Terminated
-from ..fmi.instance import Instance
+from ..fmi.instance import Instance, remove_extracted
 from ..fmi.instance3 import Instance3
 from ..fmi.isolated import IsolatedInstance
 from ..fmi.model_description import is_fmi3
@@ -30,6 +31,7 @@ from . import algorithm
 from .manipulators import Manipulators
 from .observers import ColumnStore, Profiler, Recorder
 from .plan import make_layout, make_plan, time_at
+from .watchdog import Watchdog
 
 
 @dataclass
@@ -108,8 +110,14 @@ class Execution:
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
-                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True):
+                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True,
+                 on_abandon: Callable[[ExecutionResult], int] | None = None):
+        """``on_abandon(result)``: what to do with the result of a run whose FMU call in this process
+        did not return (a signal's grace period or ``step_timeout`` ran out, engine/watchdog.py),
+        called in the watchdog's thread; returns the exit code of the process, which then ends.
+        Default: the message on stderr, exit 1 (128 + N for signal N)."""
         self.system = system
+        self.on_abandon = on_abandon
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.profile = profile
@@ -130,7 +138,8 @@ class Execution:
         self.needed_columns = needed_columns or []  # kept in a ColumnStore when the rows are not
         self.plan = make_plan(system)
         self.layout = make_layout(system, self.plan)
-        self.warnings: list[str] = []
+        # the checks' warnings (printed by `run` before it starts) are recorded too (metrics.json)
+        self.warnings: list[str] = [p.message for p in system.problems if p.severity == "warning"]
         for w in self.plan.warnings:
             self._warn(w)
 
@@ -144,21 +153,25 @@ class Execution:
             self.warn_cb(msg)
 
     def run(self) -> ExecutionResult:
-        sc = self.sc
-        N = sc.n_steps
         wall0 = _time.perf_counter()
         insts: dict[str, Instance] = {}
         manipulators = Manipulators(self.system)
         out, state = _Outcome(), algorithm.LoopState()
         self._recorder: Recorder | None = None  # set by _steps once recording can start
-        writer = None
+        self._writer = None  # open until _finish (or the watchdog) closes it
+        self._live = (out, state, manipulators, wall0)  # what the watchdog writes if it takes over
         reraise: BaseException | None = None
+        sc = self.sc
+        watchdog = Watchdog.for_run(step_timeout=sc.step_timeout, abandon=self._abandon,
+                                    in_process=any(sc.isolation_of(n) != "process" for n in sc.components))
         with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
             try:
                 if self.out_dir is not None:
                     self.out_dir.mkdir(parents=True, exist_ok=True)
                 if self.results_csv:  # before any FMU is loaded: the writer may fork
-                    writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                    self._writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                if watchdog is not None:  # ... unless that call does not return; after the fork (one thread)
+                    watchdog.start()
                 for name in sc.components:
                     cm = self.system.components[name]
                     if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
@@ -166,18 +179,26 @@ class Execution:
                     else:  # chosen once per component (FMI 3.0 with isolation is refused by load_system)
                         insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)
                     interrupts.check(f"while loading the FMUs (after '{name}')")
-                self._steps(insts, manipulators, writer, out, state)
+                self._steps(insts, manipulators, self._writer, out, state)
             except (RunError, KeyboardInterrupt, Exception) as exc:
                 reraise = self._on_error(exc, out)
             finally:
-                self._finish(writer, insts, out)
-        events = manipulators.events()
-        if self.out_dir is not None:
-            write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
+                self._finish(insts, out)
+                if watchdog is not None:
+                    watchdog.stop()
         if reraise is not None:
+            if self.out_dir is not None:
+                write_fault_events(self.out_dir / FAULT_EVENTS_CSV, manipulators.events())
             if self._recorder is not None and self._recorder.store is not None:
                 self._recorder.store.remove()
             raise reraise
+        return self._result(out, manipulators, wall0)
+
+    def _result(self, out: _Outcome, manipulators: Manipulators, wall0: float) -> ExecutionResult:
+        """The fault events written, the outcome as an ExecutionResult."""
+        events = manipulators.events()
+        if self.out_dir is not None:
+            write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         columns = self.layout.columns
         recorder = self._recorder
         data = recorder.data() if recorder is not None and recorder.keep else None
@@ -190,11 +211,30 @@ class Execution:
             last_row_time=recorder.t_last if recorder is not None else None,
             results_csv=self.out_dir / RESULTS_CSV if self.results_csv else None,
             store=recorder.store if recorder is not None else None,
-            steps_done=out.k_done, n_steps=N, t_end=out.t_end if out.t_end is not None else self._time(out.k_done),
+            steps_done=out.k_done, n_steps=self.sc.n_steps, t_end=out.t_end if out.t_end is not None else self._time(out.k_done),
             order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **checkpoints,
         )
+
+    def _abandon(self, exc: BaseException) -> int:
+        """In the watchdog's thread, while the run's thread hangs in an FMU call: the outcome of
+        ``exc`` (every recorded row written, the writer closed; no instance freed: one is in use),
+        handed to ``on_abandon``; the extraction folders removed. Returns the process's exit code."""
+        out, state, manipulators, wall0 = self._live
+        out.k_done = state.k_done
+        if state.loop_t0 is not None and not out.loop_time:
+            out.loop_time = _time.perf_counter() - state.loop_t0
+        self._on_error(exc, out)
+        self._close_writer(out)
+        res = self._result(out, manipulators, wall0)
+        try:
+            if self.on_abandon is not None:
+                return self.on_abandon(res)
+            print(f"uavcosim: {res.message}", file=sys.stderr)
+            return exc.exit_code if isinstance(exc, Interrupted) else 1
+        finally:
+            remove_extracted()
 
     def _checkpoint_info(self, k_done: int) -> dict[str, Any]:
         ck = self.checkpoints
@@ -310,14 +350,19 @@ class Execution:
                 out.k_done = int(round((recorder.bad_t - self.sc.start_time) / self.sc.step))
         return reraise
 
-    def _finish(self, writer, insts: dict[str, Instance], out: _Outcome) -> None:
-        """Close the writer (its failure fails the run), report FMU warnings, free every instance."""
-        fmu_failed = out.status == "failed"  # a failed FMU is freed without fmi2Terminate
+    def _close_writer(self, out: _Outcome) -> None:
+        """Close results.csv's writer once (its failure fails the run)."""
+        writer, self._writer = self._writer, None
         if writer is not None:
             try:
                 writer.close()
             except RunError as exc:
                 out.fail(str(exc))
+
+    def _finish(self, insts: dict[str, Instance], out: _Outcome) -> None:
+        """Close the writer, report FMU warnings, free every instance."""
+        fmu_failed = out.status == "failed"  # a failed FMU is freed without fmi2Terminate
+        self._close_writer(out)
         for inst in insts.values():
             if inst.warnings or inst.warn_calls:
                 last = next((m for m in reversed(inst.log) if m.startswith("[WARNING]")), "(no message)")

@@ -46,11 +46,18 @@ def extracted(path: Path) -> Path:
 
         root = Path(tempfile.mkdtemp(prefix="uavcosim_fmus_"))
         _EXTRACT_ROOT.append(root)
-        atexit.register(shutil.rmtree, root, True)
+        atexit.register(remove_extracted)
     d = _EXTRACT_ROOT[0] / f"{len(_EXTRACTED)}_{path.stem}"
     extract(str(path), unzipdir=str(d))
     _EXTRACTED[key] = d
     return d
+
+
+def remove_extracted() -> None:
+    """Remove the extraction folders (at exit; or by the watchdog before it ends the process with
+    os._exit, which runs no atexit handler)."""
+    for root in _EXTRACT_ROOT:
+        shutil.rmtree(root, True)
 
 
 def _bare(fn):

@@ -110,6 +110,14 @@ SCENARIOS: dict[str, str | bytes] = {
     "fmu-above-max": MISB % ("Misbehaver", 9),
     "fmu-mode-float": (MISB % ("Misbehaver", 0)).replace("mode = 0", "mode = 1.5"),
     # --- faults in the middle of a run
+    # --- times outside the run (system.py, _Checker.times: never acting is an error)
+    "fault-start-after-stop": small('[[faults]]\ntarget = "s.y -> a.u"\ntype = "gain"\nk = 2.0\nstart = 5.0\n'),
+    "fault-end-before-start": small('[[faults]]\ntarget = "s.y -> a.u"\ntype = "gain"\nk = 2.0\nend = -1.0\n'),
+    "fault-event-after-stop": small('[[faults]]\ntarget = "s.y -> a.u"\ntype = "gain"\n'
+                                    'events = [{ t = 0.05, k = 2.0 }, { t = 0.2, k = 3.0 }]\n'),
+    "metrics-window-outside": small('[metrics]\nfitness = [{ name = "f", pairs = { y = ["a.y", "s.y"] }, window = [5.0, 6.0] }]\n'),
+    "tracking-window-outside": small('[[metrics.tracking]]\nname = "t"\npairs = { y = ["a.y", "s.y"] }\nwindows = [[0.0, 0.1], [-2.0, -1.0]]\n'),
+    "plot-window-outside": small('[[plots]]\ntitle = "y"\npanels = [["a.y"]]\nwindow = [5.0, 6.0]\n'),
     "run-terminates": MISB % ("Misbehaver", 3),
     "run-discard": MISB % ("Misbehaver", 4),
     "run-error": MISB % ("Misbehaver", 5),
@@ -133,7 +141,7 @@ CASES = [
     ("stop-nan", RUN, 2, "finite"),
     ("stop-1e12", RUN, 2, "macro steps"),
     ("large-output", RUN, 2, "--allow-large-output"),
-    ("large-output", VALIDATE, 1, "--allow-large-output"),
+    ("large-output", VALIDATE, 2, "--allow-large-output"),
     ("start-string", RUN, 2, "start_time"),
     ("unknown-top-key", RUN, 2, "colour"),
     ("unknown-sim-key", RUN, 2, "stop_tim"),
@@ -167,7 +175,7 @@ CASES = [
     ("duplicate-key", RUN, 2, "step = 0.02"),
     ("toml-syntax", RUN, 2, "TOML"),
     ("not-utf8", RUN, 2, "UTF-8"),
-    ("not-utf8", VALIDATE, 1, "UTF-8"),
+    ("not-utf8", VALIDATE, 2, "UTF-8"),
     ("extends-missing", RUN, 2, "/nonexistent/base.toml"),
     ("extends-self", RUN, 2, "circular"),
     # the command line
@@ -184,7 +192,7 @@ CASES = [
     ("cli", ["run", "{S}", "--out", "{FILE}"], 2, "is a file"),
     ("cli", ["run", "{S}", "--out", "{FILE}/sub"], 2, "which is a file"),
     ("ours", ["run", "{S}", "--fmu-dir", "{FILE}", "--out", "{T}/o"], 2, "is a file"),
-    ("ours", ["validate", "{S}", "--fmu-dir", "{FILE}"], 1, "is a file"),
+    ("ours", ["validate", "{S}", "--fmu-dir", "{FILE}"], 2, "is a file"),
     ("cli", ["run", "/nonexistent/s.toml"], 2, "does not exist"),
     ("cli", ["run", "{T}"], 2, "does not exist"),
     ("cli", ["launch", "{S}"], 2, "invalid choice"),
@@ -196,7 +204,7 @@ CASES = [
     ("fmu-v3", RUN, 2, 'fmiVersion="3.0"'),
     ("fmu-mid", RUN, 2, "modelIdentifier"),
     ("fmu-nobin", RUN, 2, "no binary for this platform"),
-    ("fmu-nobin", VALIDATE, 1, "no binary for this platform"),
+    ("fmu-nobin", VALIDATE, 2, "no binary for this platform"),
     ("fmu-garbage", RUN, 2, "cannot be loaded"),
     ("fmu-caus", RUN, 2, "causality 'outptu'"),
     ("fmu-notzip", RUN, 2, "not an FMU"),
@@ -209,10 +217,25 @@ CASES = [
     ("ours", ["run", "{S}", "--set", "plant.m=-1", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "'m' = -1"),
     ("ours", ["run", "{S}", "--set", "plant.Ix=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "'Ix' = 0"),
     ("ours", ["run", "{S}", "--set", "plant.dt_internal=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "dt_internal"),
-    ("ours", ["validate", "{S}", "--set", "plant.Iz=-1e-4", "--fmu-dir", "{FMUS}"], 1, "'Iz'"),
+    ("ours", ["validate", "{S}", "--set", "plant.Iz=-1e-4", "--fmu-dir", "{FMUS}"], 2, "'Iz'"),
     ("ours", ["run", "{S}", "--set", "attitude.divergence_limit=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "divergence_limit"),
     ("ours", ["run", "{S}", "--set", "plant.theta0=1.5707963267948966", "--fmu-dir", "{FMUS}", "--out", "{T}/o",
               "--quiet", "--no-plots"], 1, "theta"),
+    # times outside the run, and validate's exit code for what `run` refuses (2 both)
+    ("fault-start-after-stop", RUN, 2, "faults[0].start: t = 5 s is after the stop time: the fault would never act"),
+    ("fault-start-after-stop", VALIDATE, 2, "would never act"),
+    ("fault-end-before-start", RUN, 2, "faults[0].end: t = -1 s is before the start time"),
+    ("fault-event-after-stop", RUN, 2, "faults[0].events[1].t: t = 0.2 s is after the stop time"),
+    ("metrics-window-outside", RUN, 2, "window [5, 6] s has no sample (after the stop time) in the run [0, 0.1] s"),
+    ("metrics-window-outside", VALIDATE, 2, "has no sample"),
+    ("tracking-window-outside", RUN, 2, "window [-2, -1] s has no sample (before the start time)"),
+    ("plot-window-outside", RUN, 2, "plots[0].window: window [5, 6] s has no sample"),
+    ("fmu-missing", VALIDATE, 2, "/nonexistent/Copy.fmu"),
+    ("cli", ["validate", "/nonexistent/s.toml"], 2, "does not exist"),
+    # the output folder and the folder of built FMUs
+    ("cli", ["run", "{S}", "--out", "{RDIR}", "--quiet", "--no-plots"], 2, "results.csv is a folder"),
+    ("cli", ["run", "{S}", "--fmu-dir", "{T}/nowhere", "--out", "{T}/o"], 2, "--fmu-dir {T}/nowhere: no such folder"),
+    ("cli", ["validate", "{S}", "--fmu-dir", "{T}/nowhere"], 2, "no such folder"),
     # faults in the middle of a run
     ("run-terminates", RUN, 0, "ended the simulation at t = 0.05 s"),
     ("run-discard", RUN, 1, "fmi2LastSuccessfulTime = 0.0525"),
@@ -284,8 +307,10 @@ def _fill(text: str, values: dict[str, str]) -> str:
 @pytest.mark.parametrize("case, argv, code, word", CASES, ids=[f"{c[0]}:{' '.join(c[1][:1] + c[1][2:4])}" for c in CASES])
 def test_bad_input(case, argv, code, word, fmu_files, tmp_path, capsys):
     values = {k: str(v) for k, v in fmu_files.items()}
-    values |= {"T": str(tmp_path), "FILE": str(tmp_path / "plain.txt"), "FMUS": str(REPO / "build" / "fmus")}
+    values |= {"T": str(tmp_path), "FILE": str(tmp_path / "plain.txt"), "FMUS": str(REPO / "build" / "fmus"),
+               "RDIR": str(tmp_path / "rdir")}
     (tmp_path / "plain.txt").write_text("a plain file\n")
+    (tmp_path / "rdir" / "results.csv").mkdir(parents=True)  # an output folder whose results.csv is a folder
     scenario = tmp_path / "s.toml"
     values["SELF"] = values["S"] = str(scenario)
     text = SCENARIOS[case]
@@ -300,6 +325,7 @@ def test_bad_input(case, argv, code, word, fmu_files, tmp_path, capsys):
     out = capsys.readouterr()
     text = out.out + out.err
     assert rc == code, f"exit {rc}, expected {code}; output:\n{text}"
+    word = _fill(word, values)
     assert word in text, f"{word!r} not in the message:\n{text}"
     assert "Traceback" not in text
 

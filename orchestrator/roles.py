@@ -271,7 +271,8 @@ def _check_capabilities(md, macro_step: float) -> list[Problem]:
                     f"neither the macro step {macro_step:g} s nor an integer multiple of it", "step"))
     if cs.canBeInstantiatedOnlyOncePerProcess:
         problems.append(Problem("warning", "canBeInstantiatedOnlyOncePerProcess=true: two instances of this "
-                                "FMU cannot run in one process (one per scenario, or separate runs)",
+                                "FMU cannot run in one process; to use it twice in one scenario, give all but one "
+                                "of them isolation = \"process\" (each isolated instance has a process of its own)",
                                 "once-per-process"))
     if cs.needsExecutionTool:
         problems.append(Problem("warning", "needsExecutionTool=true: the FMU needs its authoring tool "

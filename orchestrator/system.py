@@ -392,9 +392,18 @@ class _Checker:
                     problems.append(Problem("error", f"{sc.where(*key)}: input '{c.dst}' (FMU variable '{vd.name}') is already driven by another connection; an input can have only one source"))
                 driven.add((c.dst.component, vd.name))
         for name, cm in comps.items():
+            given = {}  # the scenario's start values and parameters, by FMU variable name
+            for var, value in sc.components[name].start_values().items():
+                found = cm.lookup(var)
+                if found is not None:
+                    given[found.name] = value
             for v in cm.by_causality("input"):
                 if (name, v.name) not in driven:
-                    problems.append(Problem("warning", f"{sc.where('components', name)}: input '{v.role}' is not connected; it keeps its start value ({v.start if v.start is not None else 'FMU default'})"))
+                    if v.name in given:
+                        keeps = f"the start value the scenario sets ({given[v.name]!r})"
+                    else:
+                        keeps = f"the FMU's start value ({v.start if v.start is not None else 'none declared: the FMU default'})"
+                    problems.append(Problem("warning", f"{sc.where('components', name)}: input '{v.role}' is not connected; it keeps {keeps}"))
 
     def _type_finding(self, key: tuple, c, vs: Var, vd: Var) -> None:
         """Different types at the two ends (FMI 2.0 and FMI 3.0, or two FMI 3.0 types): allowed

@@ -241,6 +241,7 @@ CASES = [
     ("run-discard", RUN, 1, "fmi2LastSuccessfulTime = 0.0525"),
     ("run-error", RUN, 1, "deliberate error"),
     ("run-copy-fails", RUN, 1, "component 'a'"),
+    ("run-copy-fails", RUN, 1, "results up to t = 0.04 s are in"),  # the last row's time, not the failing step's 0.05
     ("run-bound", RUN, 3, "bound 0.5"),
     ("run-gain-blows-up", RUN, 3, "diverged"),
     ("fault-bias-nan", RUN, 2, "got nan"),

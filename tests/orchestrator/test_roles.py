@@ -315,7 +315,7 @@ def test_fixed_step_without_default_experiment_step(variant):
 def test_once_per_process(variant):
     fmu = variant(replace('canBeInstantiatedOnlyOncePerProcess="false"', 'canBeInstantiatedOnlyOncePerProcess="true"'))
     p = only(check_fmu(fmu, "position_controller", mapping=C_MAP, units=C_UNITS), "once-per-process", "warning")
-    assert "two instances" in p.message
+    assert "two instances" in p.message and 'isolation = "process"' in p.message  # the way that works
 
 
 def test_needs_execution_tool(variant):

@@ -37,6 +37,14 @@ def test_variable_typo_names_file_entry_and_suggestion(write_scenario):
     assert any("input 'u' is not connected" in w for w in warns)
 
 
+def test_an_unconnected_input_keeps_the_start_value_the_scenario_sets(write_scenario):
+    p = write_scenario(GOOD.replace('"s.y -> a.u"', '"s.y -> a.uu"'))
+    _, warns = errors(p)
+    assert any("input 'u' is not connected; it keeps the FMU's start value (0)" in w for w in warns), warns
+    _, warns = errors(write_scenario(GOOD.replace('"s.y -> a.u"', '"s.y -> a.uu"').replace("gain = 2.0 }", "gain = 2.0 }\nstart = { u = 2.5 }")))
+    assert any("input 'u' is not connected; it keeps the start value the scenario sets (2.5)" in w for w in warns), warns
+
+
 def test_parameter_typo(write_scenario):
     errs, _ = errors(write_scenario(GOOD.replace("gain = 2.0", "gian = 2.0")))
     assert any("components.a.parameters.gian" in e and "did you mean 'gain'" in e for e in errs), errs

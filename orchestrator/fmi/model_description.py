@@ -19,6 +19,7 @@ from collections import OrderedDict
 from pathlib import Path
 
 from ..errors import InputError
+from ..interrupts import Interrupted
 
 # Parsed model descriptions by file identity: a campaign checks every point against the same FMUs,
 # and a sandbox runs hundreds of points; reading one is ~6 ms (three ZIP opens and the XML), 25 ms
@@ -79,6 +80,8 @@ def _read(path: Path):
                          "Co-Simulation FMUs are supported")
     try:
         md = fmpy_read(str(path), validate=False)
+    except Interrupted:  # a signal in start-up (interrupts.py) is the user's, not the FMU's
+        raise
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions; all mean "not a usable FMU"
         why = (_bad_structure_index(path) if isinstance(exc, IndexError) else None) or str(exc)
         if declared is not None and declared.startswith("3."):  # e.g. FMI 2.0 content under a 3.0 header

@@ -96,10 +96,10 @@ def test_a_run_without_results_csv_writes_none_and_has_the_same_metrics(write_sc
 
 
 def test_run_prints_validates_warnings_and_the_expected_size(write_scenario, tmp_path, capsys):
-    p = write_scenario(LONG.replace("stop_time = 12.0", "stop_time = 0.5"))
-    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-plots"]) == 0
+    p = write_scenario(LONG)  # shortened from the command line: its windows have no sample, a warning
+    assert main(["run", str(p), "--stop-time", "0.5", "--out", str(tmp_path / "o"), "--no-plots"]) == 0
     err = capsys.readouterr().err
-    assert "window [1, 9] s is not inside the run" in err  # validate's warning, now printed by run too
+    assert "window [1, 9] s has no sample (after the stop time) in the run [0, 0.5] s" in err  # validate's warning, printed by run too
     medium = write_scenario(LONG.replace("stop_time = 12.0", "stop_time = 2e4"), "medium.toml")
     assert main(["validate", str(medium), "--no-build"]) == 0  # said, not refused
     assert "results.csv will be about 304 MB (2,000,001 rows x 8 columns)" in capsys.readouterr().out

@@ -72,3 +72,13 @@ def test_isolated_stair_keeps_the_same_rows(write_scenario, stair):
     iso = Execution(load_system(load_scenario(_scenario(write_scenario, stair, isolation="process"))), None).run()
     assert iso.status == inproc.status == "terminated" and iso.message == inproc.message
     assert np.array_equal(iso.data, inproc.data)
+
+
+def test_the_readme_build_command_makes_stair(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "thirdparty/reference_fmus/build.py", "--out", str(tmp_path / "reference")],
+                       cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == str(tmp_path / "reference" / "Stair.fmu") and (tmp_path / "reference" / "Stair.fmu").is_file()

@@ -167,7 +167,7 @@ def test_validate_several_files(write_scenario, tmp_path, capsys):
     assert rc == 2 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
 
 
-def test_times_outside_the_run_are_warnings(write_scenario):
+def test_times_outside_the_run_its_file_sets_are_errors_and_clipped_ones_warnings(write_scenario):
     p = write_scenario(GOOD + """
 [[faults]]
 target = "b.u"
@@ -178,9 +178,12 @@ window = [0.05, 0.2]
 pairs = { y = ["a.y", "b.y"] }
 """)
     errs, warns = errors(p)
-    assert errs == []
-    assert any("faults[0].start" in w and "outside the run" in w for w in warns), warns
-    assert any("metrics.fitness[0]" in w and "not inside the run" in w for w in warns), warns
+    # the fault never acts in the run its own file sets: an error; the window is only clipped: a warning
+    assert any("faults[0].start: t = 0.5 s is after the stop time: the fault would never act in the run [0, 0.1] s" in e
+               for e in errs), errs
+    assert any("metrics.fitness[0]" in w and "is not inside the run [0, 0.1] s: only its part [0.05, 0.1] s" in w for w in warns), warns
+    errs, warns = errors(p, stop_time=0.4)  # shortened from outside the file: the same fault is a warning
+    assert errs == [] and any("faults[0].start" in w and "(--stop-time sets that bound: a shortened run)" in w for w in warns), warns
 
 
 DELAYED = GOOD.replace('[components.a]', '''[[faults]]

@@ -5,7 +5,10 @@ It owns the parts: the :class:`~uavcosim.engine.plan.Plan` and
 :class:`~uavcosim.engine.manipulators.Manipulators` (faults), the observers (recorder, results
 writer, progress, profiler) and the algorithm's loop. Whatever happens, what was computed is
 kept and every instance is freed; an FMU error or a results file that could not be written makes
-the run ``failed``, a value beyond the divergence bound ``diverged``.
+the run ``failed``, a value beyond the divergence bound ``diverged``. An FMU call in this process
+that does not return (after a signal, or beyond ``step_timeout``) is the watchdog's
+(engine/watchdog.py): it writes the outcome from its own thread (:meth:`Execution._abandon`) and
+ends the process.
 """
 from __future__ import annotations
 
@@ -183,9 +186,11 @@ class Execution:
             except (RunError, KeyboardInterrupt, Exception) as exc:
                 reraise = self._on_error(exc, out)
             finally:
-                self._finish(insts, out)
-                if watchdog is not None:
-                    watchdog.stop()
+                try:
+                    self._finish(insts, out)
+                finally:
+                    if watchdog is not None:
+                        watchdog.stop()
         if reraise is not None:
             if self.out_dir is not None:
                 write_fault_events(self.out_dir / FAULT_EVENTS_CSV, manipulators.events())

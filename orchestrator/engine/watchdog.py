@@ -139,8 +139,8 @@ class Watchdog:
         return cls(step_timeout=step_timeout, signals=signals, abandon=abandon)
 
     def start(self) -> Watchdog:
-        sig_r = stop_r = -1
-        stop_r, stop_w = os.pipe()
+        sig_r = -1  # no signals watched
+        stop_r, stop_w = os.pipe()  # stop() wakes the thread through it
         self._pipes = [stop_r, stop_w]
         if self.signals:
             sig_r, sig_w = os.pipe()

@@ -11,16 +11,18 @@ and a recorded row is ``sig[record_index]``.
 Semantics (see docs/scenario-format.md, "Coupling and delays"):
 
 * t_k = t0 + k*h from the integer k, never accumulated, except t_N = stop_time exactly; each
-  call is ``doStep(t_k, t_{k+n} - t_k)`` (n the component's ratio), so the last step of every
-  component ends exactly at stop_time and each step starts where the previous one ended (for
-  t0 >= 0 the difference is exact, Sterbenz; the FMI convention fmpy follows): a constant h
-  would end the last step at 10.000000000000002 for a 10 s run at 5 ms, which an FMU that
-  refuses to step past its stop time (OpenModelica 1.20) answers with fmi2Error;
+  call is ``doStep(t_k, H)`` with H = n*h (n the component's ratio) when t_k + H == t_{k+n} in
+  floating point, else H = t_{k+n} - t_k (for t0 >= 0 exact, Sterbenz, so t_k + H == t_{k+n}):
+  the last step of every component ends exactly at stop_time and each step starts where the
+  previous one ended (the FMI convention), while an FMU sees the nominal step wherever that
+  lands exactly (its messages, its own fixed-step checks). A constant h would end the last
+  step at 10.000000000000002 for a 10 s run at 5 ms, which an FMU that refuses to step past
+  its stop time (OpenModelica 1.20) answers with fmi2Error;
 * non-feedthrough components (state outputs) write their outputs into a *next* buffer that is
   committed when the macro step is over: consumers always read their value at t_k;
 * Gauss-Seidel: feedthrough producers step before their consumers (fresh value); Jacobi: all read
   the values at the start of the macro step, then all step;
-* a component with step n*h is called every n-th macro step with ``doStep(t_k, t_{k+n} - t_k)``.
+* a component with step n*h is called every n-th macro step with ``doStep(t_k, H)`` as above.
 
 Row k of the results holds, at t_k: the inputs as set at step k, the outputs of non-feedthrough
 components at t_k, and the outputs feedthrough components computed at step k (held over
@@ -280,7 +282,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
         if k == save_k:
             save_k = on_save(k)
         t = t0 + k * h
-        h_c.value = (t0 + (k + 1) * h if k < last else t_stop) - t
+        t_next = t0 + (k + 1) * h if k < last else t_stop
+        h_c.value = h if t + h == t_next else t_next - t  # the FMU's t + h lands on t_next exactly
         if jacobi:
             for cp in order:
                 if cp.n_in and k % cp.ratio == 0:
@@ -289,7 +292,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
             if cp.ratio > 1:
                 if k % cp.ratio:
                     continue
-                cp.H_c.value = (t0 + (k + cp.ratio) * h if k + cp.ratio < n_steps else t_stop) - t
+                t_next = t0 + (k + cp.ratio) * h if k + cp.ratio < n_steps else t_stop
+                cp.H_c.value = cp.H if t + cp.H == t_next else t_next - t
             if cp.n_in:
                 if not jacobi:
                     sig[cp.in_dst] = sig[cp.in_src]

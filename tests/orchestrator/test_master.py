@@ -161,10 +161,12 @@ def test_multirate_component_holds_inputs(write_scenario):
     assert list(r.column("s.y")[:8]) == [0, 1, 2, 3, 4, 5, 6, 7]
     assert list(r.column("a.y")[:8]) == [0, 0, 2, 2, 4, 4, 6, 6]
     assert list(r.column("a.calls")[:8]) == [1, 1, 2, 2, 3, 3, 4, 4]
-    # h = t_{k+2} - t_k: 0.01 up to rounding, the exact distance between its communication points
-    t = 0.005 * np.arange(0, 9, 2)
-    t[-1] = 0.04
-    assert list(r.column("a.h_seen")[1::2]) == list(np.diff(t))
+    # its communication points are t_k = k h (k even) and 0.04 at the end; each step lands on the next
+    # exactly: h = 0.01 where t + 0.01 does, else the exact difference (engine/algorithm.py)
+    t = [0.005 * k for k in range(0, 8, 2)] + [0.04]
+    hs = list(r.column("a.h_seen")[1::2])
+    assert [a + h for a, h in zip(t, hs)] == t[1:]
+    assert all(h == 0.01 for a, b, h in zip(t, t[1:], hs) if a + 0.01 == b) and max(abs(h - 0.01) for h in hs) < 1e-15
 
 
 def test_step_not_a_multiple_is_refused(write_scenario):

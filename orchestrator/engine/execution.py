@@ -5,10 +5,14 @@ It owns the parts: the :class:`~uavcosim.engine.plan.Plan` and
 :class:`~uavcosim.engine.manipulators.Manipulators` (faults), the observers (recorder, results
 writer, progress, profiler) and the algorithm's loop. Whatever happens, what was computed is
 kept and every instance is freed; an FMU error or a results file that could not be written makes
-the run ``failed``, a value beyond the divergence bound ``diverged``.
+the run ``failed``, a value beyond the divergence bound ``diverged``. An FMU call in this process
+that does not return (after a signal, or beyond ``step_timeout``) is the watchdog's
+(engine/watchdog.py): it writes the outcome from its own thread (:meth:`Execution._abandon`) and
+ends the process.
 """
 from __future__ import annotations
 
+import sys
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,7 +23,7 @@ import numpy as np
 
 from .. import interrupts
 from ..errors import ComponentDiverged, RunError, Terminated
-from ..fmi.instance import Instance
+from ..fmi.instance import Instance, remove_extracted
 from ..fmi.instance3 import Instance3
 from ..fmi.isolated import isolated
 from ..fmi.model_description import is_fmi3
@@ -32,6 +36,7 @@ from .observers import ColumnStore, Profiler, Recorder
 from .plan import make_layout, make_plan, time_at
 from .realtime import Pacer
 from .ticks import PacingHook, Ticks
+from .watchdog import Watchdog
 
 
 @dataclass
@@ -60,6 +65,7 @@ class ExecutionResult:
     realtime: dict[str, Any] | None = None  # the pacing of a paced run (engine/realtime.Pacer.report)
     mavlink: dict[str, Any] | None = None  # what the telemetry sent (uavcosim.mavlink)
     rows: int = 0  # rows recorded
+    last_row_time: float | None = None  # the time of the last row (None: no row), what messages quote
     results_csv: Path | None = None
     store: ColumnStore | None = None
 
@@ -92,6 +98,7 @@ class _Outcome:
     def __init__(self):
         self.status, self.message = "complete", ""
         self.k_done = 0
+        self.t_end: float | None = None  # the time reached, when not t_{k_done} (a component ended the run there)
         self.loop_time = 0.0
         self.profile: dict[str, Any] | None = None
 
@@ -110,8 +117,14 @@ class Execution:
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
-                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True):
+                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True,
+                 on_abandon: Callable[[ExecutionResult], int] | None = None):
+        """``on_abandon(result)``: what to do with the result of a run whose FMU call in this process
+        did not return (a signal's grace period or ``step_timeout`` ran out, engine/watchdog.py),
+        called in the watchdog's thread; returns the exit code of the process, which then ends.
+        Default: the message on stderr, exit 1 (128 + N for signal N)."""
         self.system = system
+        self.on_abandon = on_abandon
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.profile = profile
@@ -132,7 +145,8 @@ class Execution:
         self.needed_columns = needed_columns or []  # kept in a ColumnStore when the rows are not
         self.plan = make_plan(system)
         self.layout = make_layout(system, self.plan)
-        self.warnings: list[str] = []
+        # the checks' warnings (printed by `run` before it starts) are recorded too (metrics.json)
+        self.warnings: list[str] = [p.message for p in system.problems if p.severity == "warning"]
         for w in self.plan.warnings:
             self._warn(w)
 
@@ -146,22 +160,26 @@ class Execution:
             self.warn_cb(msg)
 
     def run(self) -> ExecutionResult:
-        sc = self.sc
-        t0, h, N = sc.start_time, sc.step, sc.n_steps
         wall0 = _time.perf_counter()
         insts: dict[str, Instance] = {}
         manipulators = Manipulators(self.system)
         out, state = _Outcome(), algorithm.LoopState()
         self._recorder: Recorder | None = None  # set by _steps once recording can start
         self._ticks: Ticks | None = None  # set by _steps: pacing, telemetry
-        writer = None
+        self._writer = None  # open until _finish (or the watchdog) closes it
+        self._live = (out, state, manipulators, wall0)  # what the watchdog writes if it takes over
         reraise: BaseException | None = None
+        sc = self.sc
+        watchdog = Watchdog.for_run(step_timeout=sc.step_timeout, abandon=self._abandon,
+                                    in_process=any(sc.isolation_of(n) != "process" for n in sc.components))
         with interrupts.deferred():  # a signal ends the run at the next boundary, never inside an FMU call
             try:
                 if self.out_dir is not None:
                     self.out_dir.mkdir(parents=True, exist_ok=True)
                 if self.results_csv:  # before any FMU is loaded: the writer may fork
-                    writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                    self._writer = open_writer(self.out_dir / RESULTS_CSV, self.background_writer)
+                if watchdog is not None:  # ... unless that call does not return; after the fork (one thread)
+                    watchdog.start()
                 for name in sc.components:
                     cm = self.system.components[name]
                     if sc.isolation_of(name) == "process":  # the only place that knows: the engine binds both alike
@@ -169,31 +187,44 @@ class Execution:
                     else:  # chosen once per component
                         insts[name] = (Instance3 if is_fmi3(cm.md) else Instance)(cm, self.logging_on)
                     interrupts.check(f"while loading the FMUs (after '{name}')")
-                self._steps(insts, manipulators, writer, out, state)
+                self._steps(insts, manipulators, self._writer, out, state)
             except (RunError, KeyboardInterrupt, Exception) as exc:
                 reraise = self._on_error(exc, out)
             finally:
-                self._finish(writer, insts, out)
-        events = manipulators.events()
-        hooks = self._hook_reports()
-        if self.out_dir is not None:
-            write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
+                try:
+                    self._finish(insts, out)
+                finally:
+                    if watchdog is not None:
+                        watchdog.stop()
         if reraise is not None:
+            self._hook_reports()  # closes the hooks (telemetry's socket)
+            if self.out_dir is not None:
+                write_fault_events(self.out_dir / FAULT_EVENTS_CSV, manipulators.events())
             if self._recorder is not None and self._recorder.store is not None:
                 self._recorder.store.remove()
             raise reraise
+        return self._result(out, manipulators, wall0)
+
+    def _result(self, out: _Outcome, manipulators: Manipulators, wall0: float) -> ExecutionResult:
+        """The fault events written, the outcome as an ExecutionResult."""
+        events = manipulators.events()
+        if self.out_dir is not None:
+            write_fault_events(self.out_dir / FAULT_EVENTS_CSV, events)
         columns = self.layout.columns
         recorder = self._recorder
         data = recorder.data() if recorder is not None and recorder.keep else None
         if data is None and self.out_dir is None:
             data = np.zeros((0, max(1, len(columns))))
         checkpoints = self._checkpoint_info(out.k_done)
+        hooks = self._hook_reports()
         return ExecutionResult(
             status=out.status, message=out.message, columns=columns, rows_in_memory=data,
             wall_time=_time.perf_counter() - wall0, rows=recorder.n_flushed if recorder is not None else 0,
+            last_row_time=recorder.t_last if recorder is not None else None,
             results_csv=self.out_dir / RESULTS_CSV if self.results_csv else None,
             store=recorder.store if recorder is not None else None,
-            steps_done=out.k_done, n_steps=N, t_end=time_at(t0, h, out.k_done), order=list(self.plan.order),
+            steps_done=out.k_done, n_steps=self.sc.n_steps, t_end=out.t_end if out.t_end is not None else self._time(out.k_done),
+            order=list(self.plan.order),
             init_order=list(self.plan.init_order), delayed=[e.label for e in self.plan.delayed], fault_events=events,
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **hooks, **checkpoints,
         )
@@ -223,20 +254,44 @@ class Execution:
                 self._warn(warning)
         return out
 
+    def _abandon(self, exc: BaseException) -> int:
+        """In the watchdog's thread, while the run's thread hangs in an FMU call: the outcome of
+        ``exc`` (every recorded row written, the writer closed; no instance freed: one is in use),
+        handed to ``on_abandon``; the extraction folders removed. Returns the process's exit code."""
+        out, state, manipulators, wall0 = self._live
+        out.k_done = state.k_done
+        if state.loop_t0 is not None and not out.loop_time:
+            out.loop_time = _time.perf_counter() - state.loop_t0
+        self._on_error(exc, out)
+        self._close_writer(out)
+        res = self._result(out, manipulators, wall0)
+        try:
+            if self.on_abandon is not None:
+                return self.on_abandon(res)
+            print(f"uavcosim: {res.message}", file=sys.stderr)
+            return exc.exit_code if isinstance(exc, Interrupted) else 1
+        finally:
+            remove_extracted()
+
     def _checkpoint_info(self, k_done: int) -> dict[str, Any]:
         ck = self.checkpoints
         if ck is None:
             return {}
         for t in ck.unwritten():
-            self._warn(f"no checkpoint at t = {t:g} s: the run ended at t = {time_at(self.sc.start_time, self.sc.step, k_done):g} s")
+            self._warn(f"no checkpoint at t = {t:g} s: the run ended at t = {self._time(k_done):g} s")
         resumed = None if ck.resume is None else {"checkpoint": str(ck.resume.path), "time": ck.resume.time}
         return {"checkpoints": [str(p) for p in ck.written], "resumed_from": resumed}
+
+    def _time(self, k: int) -> float:
+        """The communication point t_k: t0 + k h, and exactly stop_time at the end (algorithm.py)."""
+        sc = self.sc
+        return sc.stop_time if k == sc.n_steps else time_at(sc.start_time, sc.step, k)
 
     def _steps(self, insts, manipulators: Manipulators, writer, out: _Outcome, state: algorithm.LoopState) -> None:
         """Bind, initialise, loop, record the final row; the outcome goes into ``out``."""
         sc, layout = self.sc, self.layout
         t0, h, N = sc.start_time, sc.step, sc.n_steps
-        tf = time_at(t0, h, N)
+        tf = sc.stop_time
         slots, sig = algorithm.bind(self.system, layout, insts, manipulators)
         profiler = None
         if self.profile:
@@ -261,7 +316,7 @@ class Execution:
         ticks = self._make_ticks(layout, sig, k0)
         bad = ended = None
         try:
-            bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
+            bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N, t_stop=tf,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state,
                                      k_start=k0, save_k=save_k, on_save=on_save,
@@ -273,8 +328,10 @@ class Execution:
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
         if bad is None:  # the final row, at t_stop (or when a component ended the run)
-            t_final = tf if ended is None else time_at(t0, h, state.k_done)
+            t_final = tf if ended is None else self._time(state.k_done)
             algorithm.record_row(recorder, sig, rec_idx, slow_rec, t_final)
+            if ended is not None:
+                out.t_end = self._row_where_it_ended(state.k_done, ended, slots, sig, recorder, rec_idx, slow_rec)
             bad = recorder.check_and_flush()
             if ticks is not None and not bad and ticks.due == state.k_done:  # released (and sent) like every row
                 ticks(state.k_done, t_final)
@@ -283,12 +340,35 @@ class Execution:
         else:
             recorder.flush()
         if bad:
-            out.status, out.message = "diverged", f"diverged: {bad}"
+            out.status, out.message, out.t_end = "diverged", f"diverged: {bad}", None
             out.k_done = int(round((recorder.bad_t - t0) / h))
         elif ended is not None:
             out.status, out.message = "terminated", str(ended)
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
+
+    def _row_where_it_ended(self, k: int, ended: Terminated, slots, sig, recorder, rec_idx, slow_rec) -> float | None:
+        """The row of a component that ended the run after reaching a time beyond t_k (the
+        Reference-FMUs' Stair: fmi2LastSuccessfulTime 9 s on its step from 8.99 s; FMI 3.0: the
+        completed step): its outputs and recorded variables read there, as FMI 2.0 says and fmpy
+        does; every other column as in the row at t_k before it (the others have not reached that
+        time). Returns the time of that row, or None when the component stayed at t_k."""
+        cp = slots.get(ended.component)
+        t_k = self._time(k)
+        t_next = self._time(min(k + (cp.ratio if cp is not None else 1), self.sc.n_steps))
+        t = ended.t
+        if cp is None or t is None or not t_k < t <= t_next:
+            return None
+        if cp.n_out:
+            cp.inst.check(cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf), "fmi2GetReal (outputs where it ended)", t)
+        if cp.io_out:
+            algorithm.get_io(cp, sig, t)
+        if not cp.ft:
+            sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
+        if cp.n_extra:
+            cp.inst.check(cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf), "fmi2GetReal (recorded variables)", t)
+        algorithm.record_row(recorder, sig, rec_idx, slow_rec, t)
+        return t
 
     def _on_error(self, exc: BaseException, out: _Outcome) -> BaseException | None:
         """Keep what was computed; an FMU error is a result ("failed"), anything else is re-raised."""
@@ -312,14 +392,19 @@ class Execution:
                 out.k_done = int(round((recorder.bad_t - self.sc.start_time) / self.sc.step))
         return reraise
 
-    def _finish(self, writer, insts: dict[str, Instance], out: _Outcome) -> None:
-        """Close the writer (its failure fails the run), report FMU warnings, free every instance."""
-        fmu_failed = out.status == "failed"  # a failed FMU is freed without fmi2Terminate
+    def _close_writer(self, out: _Outcome) -> None:
+        """Close results.csv's writer once (its failure fails the run)."""
+        writer, self._writer = self._writer, None
         if writer is not None:
             try:
                 writer.close()
             except RunError as exc:
                 out.fail(str(exc))
+
+    def _finish(self, insts: dict[str, Instance], out: _Outcome) -> None:
+        """Close the writer, report FMU warnings, free every instance."""
+        fmu_failed = out.status == "failed"  # a failed FMU is freed without fmi2Terminate
+        self._close_writer(out)
         for inst in insts.values():
             if inst.warnings or inst.warn_calls:
                 last = next((m for m in reversed(inst.log) if m.startswith("[WARNING]")), "(no message)")

@@ -79,3 +79,34 @@ def test_the_flight_loop_runs_with_the_true_state_in_the_estimators_place(tmp_pa
 def test_both_estimators_fit_the_state_estimator_role(fmu):
     proc = uavcosim("check", ROOT / "build" / "fmus" / f"{fmu}.fmu", "--as", "state_estimator")
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def _rows(path):
+    return [{k: float(v) for k, v in row.items()} for row in csv.DictReader((path / "results.csv").open())]
+
+
+def _max_diff(a, b, column, window=(0.0, 30.0), other=None):
+    return max(abs(ra[column] - rb[other or column]) for ra, rb in zip(a, b) if window[0] <= ra["time"] <= window[1])
+
+
+def test_a_noiseless_flight_differs_from_the_true_state_flight_only_by_the_estimators_lag(tmp_path):
+    """With noise at zero (biases and scale factors are undone exactly by the estimator's calibration,
+    the motor lag is 0 by default) and no motor saturated, what is left between the flight loop and
+    the true-state loop is the sensors' step of delay and the filters' lag: docs/flight-test.md states
+    the bounds this test holds (measured: x, y 0.13 m during their steps, where the velocity filter
+    lags; 0.4 mm in hover before the x step; z 1 cm in the take-off, where the sonar is below its floor)."""
+    flight, truth = tmp_path / "flight", tmp_path / "truth"
+    for path, name, extra in ((flight, "nas_nominal", ("--set", "sensors.noise_scale=0")), (truth, "nas_truestate", ())):
+        proc = uavcosim("run", FLIGHT / f"{name}.toml", "--out", path, "--no-plots", "--quiet", *extra)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+    f, t = _rows(flight), _rows(truth)
+    assert len(f) == len(t) == 6001
+    assert max(r["mixer.saturated"] for r in f) == 0.0 and max(r["mixer.saturated"] for r in t) == 0.0
+    for v in ("x", "y"):
+        assert _max_diff(f, t, f"plant.{v}", (8.0, 10.0)) < 1e-3, v  # hover after take-off: the same flight
+        assert _max_diff(f, t, f"plant.{v}") < 0.2, v
+        assert _max_diff(f, f, f"plant.{v}", other=f"estimator.{v}") < 0.03, v  # the estimate's own error
+    assert _max_diff(f, t, "plant.z") < 0.015
+    assert _max_diff(f, f, "plant.z", other="estimator.z") < 0.015
+    for v in ("phi", "theta"):
+        assert _max_diff(f, t, f"plant.{v}") < 0.02, v

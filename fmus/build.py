@@ -271,7 +271,7 @@ def _run_jobs(jobs: list[dict], out_dir: Path) -> list[BuildResult]:
             _seal(tmp_fmu, ident, loader, dict(
                 hash=job["hash"], package=job["package"], class_path=job["class_path"],
                 pythonfmu=_pythonfmu_version(), python=sys.version.split()[0],
-                libpython=native.recorded_libpython(),
+                libpython=native.recorded_libpython(), pythonhome=native.recorded_home(),
                 built=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())))
             problems = check_fmu(tmp_fmu)
             if not problems:

@@ -2,7 +2,9 @@
 
 The loader is what a host loads as ``binaries/linux64/<modelIdentifier>.so``; it finds a CPython
 and forwards to pythonfmu's library (see the C file's header). Built once per build run; the
-libpython of the interpreter running the build is compiled in as the "recorded" fallback.
+libpython of the interpreter running the build is compiled in as the "recorded" fallback, and
+its installation (``sys.base_prefix``) as that library's home: the loader initialises an
+interpreter it loaded with its own standard library, not the one of the ``python3`` on PATH.
 """
 from __future__ import annotations
 
@@ -52,9 +54,24 @@ def recorded_libpython() -> str:
     return str(path) if path.is_file() else ""
 
 
+def recorded_home() -> str:
+    """The home (prefix) of the build interpreter's standard library, or '' without a shared libpython.
+
+    ``sys.base_prefix``, not ``sys.prefix``: a venv has no standard library of its own."""
+    if not recorded_libpython():
+        return ""
+    stdlib = Path(sys.base_prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "os.py"
+    return sys.base_prefix if stdlib.is_file() else ""
+
+
+def _c_string(text: str) -> str:
+    return text.replace("\\", "\\\\").replace('"', '\\"')
+
+
 def command(out: Path) -> list[str]:
-    recorded = recorded_libpython().replace("\\", "\\\\").replace('"', '\\"')
-    return [compiler(), *CFLAGS, f"-I{fmi_include_dir()}", f'-DUAVCOSIM_RECORDED_LIBPYTHON="{recorded}"',
+    return [compiler(), *CFLAGS, f"-I{fmi_include_dir()}",
+            f'-DUAVCOSIM_RECORDED_LIBPYTHON="{_c_string(recorded_libpython())}"',
+            f'-DUAVCOSIM_RECORDED_PYTHONHOME="{_c_string(recorded_home())}"',
             str(LOADER_SOURCE), "-o", str(out), *LIBS]
 
 
@@ -80,6 +97,7 @@ under resources/. Rebuild (Linux, any C99 compiler):
     cc {' '.join(CFLAGS)} -I. {LOADER_SOURCE.name} -o {identifier}.so {' '.join(LIBS)}
 
 optionally with -DUAVCOSIM_RECORDED_LIBPYTHON='"/path/to/libpython3.11.so.1.0"' as a fallback
-interpreter. Other POSIX systems need the same source with their shared-library suffix; Windows
-uses pythonfmu's own binaries/win64/{identifier}.dll (see the project's docs/external-tools.md).
+interpreter and -DUAVCOSIM_RECORDED_PYTHONHOME='"/path/to/its/prefix"' as its home (without it
+the home is found beside the library: <prefix>/lib/python3.X/os.py). Other POSIX systems need
+the same source with their shared-library suffix; Windows uses pythonfmu's own binaries/win64/{identifier}.dll (see the project's docs/external-tools.md).
 """

@@ -17,26 +17,45 @@
  * against it; pythonfmu's library initialises it when the host has none. When nothing fits,
  * fmi2Instantiate logs what it tried and what to install or set, and returns NULL.
  *
+ * The home (sys.prefix) of an interpreter it loaded itself is that library's own installation,
+ * whatever PATH says: left alone, CPython derives its prefix from the first `python3` on PATH, and
+ * in a host started with `env -i PATH=/usr/bin:/bin` on a machine whose FMUs were built by another
+ * CPython (pyenv, conda, a venv) that is the system's standard library, not the library's
+ * ("No module named 'math'"). Before pythonfmu initialises it, the loader calls Py_SetPythonHome with
+ *   a. $PYTHONHOME if set (the user's explicit choice, which CPython would take anyway), else
+ *   b. the home recorded at build (UAVCOSIM_RECORDED_PYTHONHOME) when the recorded library was
+ *      loaded and that folder has the library's standard library (lib/python3.X/os.py), else
+ *   c. the first of the library's real folder's parent and grandparent that has it
+ *      (<prefix>/lib/libpython3.X.so, Debian's <prefix>/lib/<multiarch>/libpython3.X.so).
+ * If none has it, CPython's own search decides (and the log message says so).
+ *
  * Per instance, the host's callbacks are kept and pythonfmu gets a logger of ours: it formats the
  * message (FMI loggers take printf-style arguments) and hands it to the host's logger with that
  * host environment, '%' escaped, so every instance's messages reach its own importer callback.
  * When it loaded libpython itself, the first instance with logging on is told which (fmi2OK).
  *
  * Build: cc -shared -fPIC -O2 -I<FMI 2.0 headers> [-DUAVCOSIM_RECORDED_LIBPYTHON='"path"']
+ *        [-DUAVCOSIM_RECORDED_PYTHONHOME='"prefix"']
  *        uavcosim_loader.c -o <modelIdentifier>.so -ldl -lpthread
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
+#include <wchar.h>
 
 #include "fmi2Functions.h"
 
 #ifndef UAVCOSIM_RECORDED_LIBPYTHON
 #define UAVCOSIM_RECORDED_LIBPYTHON ""
+#endif
+#ifndef UAVCOSIM_RECORDED_PYTHONHOME
+#define UAVCOSIM_RECORDED_PYTHONHOME ""
 #endif
 #define WRAPPER_FILE "pythonfmu-export.so"
 #define MIN_MINOR 11 /* CPython 3.11: the bundled code needs tomllib */
@@ -60,7 +79,7 @@ static struct {
 static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
 static int g_loaded = 0;          /* W is filled */
 static char g_problem[4096] = ""; /* why loading failed (kept: every later instantiate reports it) */
-static char g_origin[1200] = "";  /* which libpython this loader loaded (empty in a Python host) */
+static char g_origin[2 * PATH_MAX + 1400] = "";  /* which libpython this loader loaded (empty in a Python host) */
 static int g_origin_told = 0;     /* logged once per process, to the first instance with logging on */
 
 typedef struct {
@@ -96,9 +115,68 @@ static int check_version(void *lib, const char *what, char *why, size_t size) {
     return 0;
 }
 
-/* Load a libpython RTLD_GLOBAL and check its version; 0 on success, else a reason appended. */
-static int try_library(const char *name, const char *origin) {
-    char why[1024];
+/* 1 if `home` holds the standard library of CPython 3.`minor` (its landmark lib/python3.X/os.py). */
+static int has_stdlib(const char *home, int minor) {
+    char landmark[PATH_MAX + 32];
+    snprintf(landmark, sizeof landmark, "%s/lib/python3.%d/os.py", home, minor);
+    return access(landmark, R_OK) == 0;
+}
+
+/* The installation `lib` belongs to: the parent or grandparent of its real folder with the
+ * standard library; 0 and `home` filled, or -1. */
+static int home_of_library(void *lib, int minor, char *home, size_t size) {
+    Dl_info info;
+    char real[PATH_MAX];
+    void *sym = dlsym(lib, "Py_GetVersion");
+    if (sym == NULL || dladdr(sym, &info) == 0 || info.dli_fname == NULL || realpath(info.dli_fname, real) == NULL)
+        return -1;
+    for (int up = 0; up < 3; up++) { /* the library's folder, then its parent, then its grandparent */
+        char *slash = strrchr(real, '/');
+        if (slash == NULL || slash == real) return -1;
+        *slash = '\0';
+        if (up > 0 && has_stdlib(real, minor)) {
+            snprintf(home, size, "%s", real);
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* Tell the interpreter in `lib` (not initialised yet) its home, as the header says; the choice is
+ * appended to `note` for the log message. */
+static void set_home(void *lib, int minor, int recorded, char *note, size_t size) {
+    static char home[PATH_MAX]; /* CPython keeps the pointer given to Py_SetPythonHome */
+    const char *how;
+    const char *env = getenv("PYTHONHOME");
+    if (env != NULL && env[0] != '\0') {
+        snprintf(note, size, "home %s ($PYTHONHOME)", env);
+        return; /* CPython reads it itself */
+    }
+    if (recorded && UAVCOSIM_RECORDED_PYTHONHOME[0] != '\0' && has_stdlib(UAVCOSIM_RECORDED_PYTHONHOME, minor)) {
+        snprintf(home, sizeof home, "%s", UAVCOSIM_RECORDED_PYTHONHOME);
+        how = "recorded at build";
+    } else if (home_of_library(lib, minor, home, sizeof home) == 0) {
+        how = "the library's installation";
+    } else {
+        snprintf(note, size, "home not found beside the library (no lib/python3.%d/os.py): CPython's own search, "
+                 "from the python3 on PATH; set PYTHONHOME if the FMU cannot import", minor);
+        return;
+    }
+    wchar_t *(*decode)(const char *, size_t *) = (wchar_t *(*)(const char *, size_t *))dlsym(lib, "Py_DecodeLocale");
+    void (*set)(const wchar_t *) = (void (*)(const wchar_t *))dlsym(lib, "Py_SetPythonHome");
+    wchar_t *wide = decode != NULL ? decode(home, NULL) : NULL; /* never freed: CPython keeps it */
+    if (set == NULL || wide == NULL) {
+        snprintf(note, size, "home %s (%s) could not be set (no Py_SetPythonHome in this CPython): "
+                 "set PYTHONHOME to it if the FMU cannot import", home, how);
+        return;
+    }
+    set(wide);
+    snprintf(note, size, "home %s (%s)", home, how);
+}
+
+/* Load a libpython RTLD_GLOBAL, check its version and set its home; 0 on success, else a reason appended. */
+static int try_library(const char *name, const char *origin, int recorded) {
+    char why[1024], home[PATH_MAX + 300];
     void *lib = dlopen(name, RTLD_NOW | RTLD_GLOBAL);
     if (lib == NULL) {
         append(g_problem, sizeof g_problem, "\n  %s: %s", origin, dlerror());
@@ -109,7 +187,10 @@ static int try_library(const char *name, const char *origin) {
         dlclose(lib);
         return -1;
     }
-    snprintf(g_origin, sizeof g_origin, "loaded %s from %s (%s)", why, name, origin);
+    int major = 0, minor = 0;
+    sscanf(why, "CPython %d.%d", &major, &minor);
+    set_home(lib, minor, recorded, home, sizeof home);
+    snprintf(g_origin, sizeof g_origin, "loaded %s from %s (%s), %s", why, name, origin, home);
     return 0;
 }
 
@@ -126,15 +207,15 @@ static int find_python(void) {
     snprintf(g_problem, sizeof g_problem, "no CPython >= 3.%d shared library found. Tried:", MIN_MINOR);
     const char *env = getenv("UAVCOSIM_PYTHON_LIBRARY");
     if (env != NULL && env[0] != '\0') {
-        if (try_library(env, "$UAVCOSIM_PYTHON_LIBRARY") == 0) return 0;
+        if (try_library(env, "$UAVCOSIM_PYTHON_LIBRARY", 0) == 0) return 0;
         append(g_problem, sizeof g_problem, "\nFix or unset UAVCOSIM_PYTHON_LIBRARY (it names the libpython to use).");
         return -1;
     }
     append(g_problem, sizeof g_problem, "\n  $UAVCOSIM_PYTHON_LIBRARY: not set");
-    if (UAVCOSIM_RECORDED_LIBPYTHON[0] != '\0' && try_library(UAVCOSIM_RECORDED_LIBPYTHON, "recorded at build") == 0)
+    if (UAVCOSIM_RECORDED_LIBPYTHON[0] != '\0' && try_library(UAVCOSIM_RECORDED_LIBPYTHON, "recorded at build", 1) == 0)
         return 0;
     for (const char **s = sonames; *s != NULL; s++)
-        if (try_library(*s, "soname") == 0) return 0;
+        if (try_library(*s, "soname", 0) == 0) return 0;
     append(g_problem, sizeof g_problem,
            "\nInstall CPython >= 3.%d with its shared library (e.g. Debian/Ubuntu: apt install libpython3.11), "
            "or set UAVCOSIM_PYTHON_LIBRARY to the path of libpython3.X.so.1.0.", MIN_MINOR);
@@ -252,7 +333,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (tell) g_origin_told = 1;
     pthread_mutex_unlock(&g_lock);
     if (tell) {
-        char escaped[2500];
+        char escaped[2 * sizeof g_origin];
         escape_percent(g_origin, escaped, sizeof escaped);
         functions->logger(functions->componentEnvironment, instanceName ? instanceName : "", fmi2OK, "logAll", escaped);
     }

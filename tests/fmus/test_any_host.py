@@ -58,6 +58,65 @@ def test_c_host_without_python_runs_every_fmu_like_fmpy(built_fmus, c_host):
             assert got == expected, f"{ident}: C host {got} != fmpy {expected}"
 
 
+CLEAN_HOST_PATH = "/usr/bin:/bin"  # what `env -i PATH=/usr/bin:/bin HOST` gives a host
+
+
+def _fake_prefix(root: Path) -> Path:
+    """A folder whose bin/python3 belongs to another 'installation': lib/python3.X/os.py is there
+    (CPython takes it for a prefix), the rest of a standard library is not. A host whose
+    interpreter took its home from this python3 on PATH cannot even import `encodings`."""
+    minor = sys.version_info.minor
+    (root / "bin").mkdir(parents=True)
+    (root / "lib" / f"python3.{minor}").mkdir(parents=True)
+    (root / "lib" / f"python3.{minor}" / "os.py").write_text("# not a standard library\n")
+    python3 = root / "bin" / "python3"
+    python3.write_text("#!/bin/sh\nexit 1\n")
+    python3.chmod(0o755)
+    return root / "bin"
+
+
+def test_every_fmu_in_a_host_started_with_a_clean_environment(built_fmus, c_host):
+    """`env -i PATH=/usr/bin:/bin HOST`: no PYTHONHOME, no preload, whatever /usr/bin/python3 is
+    (another CPython's prefix on this machine); every FMU runs two instances like fmpy, on the
+    standard library of the interpreter it loaded, which the one log message names."""
+    for ident, fmu in built_fmus.items():
+        proc, outputs = _run_host(c_host, fmu, INPUTS[ident], env={"PATH": CLEAN_HOST_PATH})
+        assert proc.returncode == 0, f"{ident}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        info = build.read_build_info(fmu)
+        assert f"from {info['libpython']} (recorded at build), home {info['pythonhome']} (recorded at build)" \
+            in proc.stderr, proc.stderr
+        expected = _fmpy_outputs(fmu, INPUTS[ident], outputs)
+        lines = proc.stdout.splitlines()
+        assert len(lines) == 2, proc.stdout
+        for line in lines:
+            assert [float(x) for x in line.split(":")[1].split()] == expected, ident
+
+
+def test_a_python3_of_another_prefix_first_on_path_does_not_choose_the_home(built_fmus, c_host, tmp_path):
+    """The clean-host case reproduced on any machine: the first python3 on PATH belongs to a
+    prefix without this library's standard library. The recorded home is used, and for a library
+    named by the variable (no recorded home applies) the home found beside the library."""
+    fake_bin = _fake_prefix(tmp_path / "other")
+    fmu = built_fmus["PositionPD"]
+    info = build.read_build_info(fmu)
+    expected = _fmpy_outputs(fmu, INPUTS["PositionPD"], _run_host(c_host, fmu, {}, steps=1)[1])
+    for extra, says in (({}, f"home {info['pythonhome']} (recorded at build)"),
+                        ({"UAVCOSIM_PYTHON_LIBRARY": info["libpython"]},
+                         f"home {info['pythonhome']} (the library's installation)")):
+        proc, _ = _run_host(c_host, fmu, INPUTS["PositionPD"], env={"PATH": f"{fake_bin}:{CLEAN_HOST_PATH}", **extra})
+        assert proc.returncode == 0, f"{extra}: exit {proc.returncode}\n{proc.stderr[-3000:]}"
+        assert says in proc.stderr, proc.stderr
+        assert [float(x) for x in proc.stdout.splitlines()[0].split(":")[1].split()] == expected
+
+
+def test_pythonhome_given_by_the_user_is_kept_and_named(built_fmus, c_host):
+    info = build.read_build_info(built_fmus["FaultBlock"])
+    proc, _ = _run_host(c_host, built_fmus["FaultBlock"], {}, steps=1,
+                        env={"PATH": CLEAN_HOST_PATH, "PYTHONHOME": info["pythonhome"]})
+    assert proc.returncode == 0, proc.stderr
+    assert f"home {info['pythonhome']} ($PYTHONHOME)" in proc.stderr, proc.stderr
+
+
 def test_a_libpython_named_by_the_variable_is_used(built_fmus, c_host):
     """The system's libpython by soname (Debian's /usr/lib/python3.11 standard library, not the
     build interpreter's) runs the FMU to the same numbers."""
@@ -106,9 +165,12 @@ def test_the_binary_rebuilt_from_the_fmus_own_sources_runs(built_fmus, c_host, t
     md = model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     proc = subprocess.run([str(c_host), str(binary), md.guid, (unzipped / "resources").as_uri(), repr(H), "10",
-                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60, env=clean_env())
+                           f"{vr['u']}=0.25", str(vr["y"])], capture_output=True, text=True, timeout=60,
+                          env=clean_env(UAVCOSIM_PYTHON_LIBRARY=build.read_build_info(fmu)["libpython"],
+                                        PATH=CLEAN_HOST_PATH))
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["instance", "0:", "0.25", "instance", "1:", "0.25"]
+    assert "(the library's installation)" in proc.stderr, proc.stderr
 
 
 def test_each_fmu_documents_its_interface_with_a_reference_plot(built_fmus):

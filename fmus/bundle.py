@@ -11,6 +11,15 @@ Only the import closure of the component's module is bundled (found by reading `
 statements, not by importing), plus ``params/*.toml`` when ``core/params.py`` is part of it.
 Bundled files are rewritten in exactly one way: import lines naming ``uavcosim_fmus`` or
 ``pythonfmu`` name the unique package instead.
+
+The name is a promise about content, so it is checked: the build records the sha256 of every file
+of the package as written into the FMU (in the entry script, and as ``files`` in
+``resources/uavcosim_build.json``), and the entry script runs :func:`check_sealed` on every
+instantiation, before it imports anything of the package (:func:`sealed_problem`). A package whose files differ (an FMU unzipped, edited and zipped again keeps its
+name) is refused with a message naming the FMU and the files: imported, it would share the name
+with the original build, so whichever copy a process loaded first would run for both. Refusing
+(rather than loading it under a name of its own) keeps the rule "one name, one content" without
+rewriting the edited code at run time; the fix is a rebuild, which names the new content anew.
 """
 from __future__ import annotations
 
@@ -150,3 +159,76 @@ def write(bundle: Bundle, package: str, dest: Path) -> Path:
     (root / RUNTIME / "__init__.py").write_text(
         '"""pythonfmu\'s run-time modules, bundled under this FMU\'s own package name."""\n')
     return root
+
+
+# ---------------------------------------------------------------------------- sealing by content
+# These are self-contained (imports inside; they call only each other): build.py copies their
+# source into every FMU's entry script, which runs them before the package is imported.
+def file_hashes(root):
+    """sha256 (hex) of every file under ``root``, keyed by its '/'-separated path below it;
+    bytecode caches (``__pycache__``, written at run time) left out."""
+    import hashlib
+    import os
+
+    found = {}
+    for folder, dirs, files in os.walk(root):
+        dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+        for name in files:
+            path = os.path.join(folder, name)
+            with open(path, "rb") as f:
+                found[os.path.relpath(path, root).replace(os.sep, "/")] = hashlib.sha256(f.read()).hexdigest()
+    return found
+
+
+def changed_files(built: dict, found: dict) -> list:
+    """Paths whose hashes differ between two :func:`file_hashes` maps (either side may lack one)."""
+    return sorted(n for n in set(built) | set(found) if built.get(n) != found.get(n))
+
+
+def sealed_problem(identifier, package, built, entry_globals):
+    """None if the FMU's bundled ``package`` holds exactly the files ``built`` (path -> sha256,
+    recorded at build in the entry script), else the message refusing it (see the module docstring)."""
+    import ctypes
+    import os
+    import sys
+
+    # pythonfmu puts the instantiated FMU's resources folder first on sys.path before it runs the
+    # entry script (``__file__`` stays the first FMU's when several share the script's name).
+    here = sys.path[0] if sys.path and os.path.isfile(os.path.join(sys.path[0], package + "_entry.py")) \
+        else os.path.dirname(os.path.abspath(entry_globals.get("__file__", "")))
+    found = file_hashes(os.path.join(here, package))
+    changed = changed_files(built, found)
+    if not changed:
+        return None
+    # pythonfmu 0.7 releases a reference to these globals it never took (base.py,
+    # keep_loader_globals_alive): take it here, since the package that would is not imported.
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(entry_globals))
+    what = ", ".join(f"{n} ({'added' if n not in built else 'missing' if n not in found else 'changed'})"
+                     for n in changed)
+    return (f"{identifier}: the bundled code {package} in {here} is not what was built under that name "
+            f"({what}). An FMU edited in place keeps its build's package name, so another copy of the "
+            f"build loaded in the same process would run instead of (or with) the edit; it is refused. "
+            f"Rebuild it from the changed sources (uavcosim build; a new build gets a name of its own).")
+
+
+def refusing_class(message, entry_globals):
+    """The class pythonfmu instantiates in place of a refused FMU: its constructor raises
+    ImportError(message), which pythonfmu logs (fmi2Instantiate then returns NULL).
+
+    pythonfmu picks the class deriving from one named ``Fmi2Slave`` with the deepest MRO among
+    the names the entry script binds, and takes it from the module's globals; a raise in the
+    script itself is reported only on its first import in a process, later ones lose the text."""
+    import ctypes
+
+    base = type("Fmi2Slave", (), {"__module__": "uavcosim_refused"})  # not the refused package's
+    refused = type("RefusedFMU", (base,), {"__module__": "uavcosim_refused", "__init__": _raise_import_error(message)})
+    entry_globals["RefusedFMU"] = refused
+    # pythonfmu's error path releases its reference to the class once more than it took.
+    ctypes.pythonapi.Py_IncRef(ctypes.py_object(refused))
+    return refused
+
+
+def _raise_import_error(message):
+    def __init__(self, **_kwargs):
+        raise ImportError(message)
+    return __init__

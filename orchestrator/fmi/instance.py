@@ -7,7 +7,6 @@ The only module that uses fmpy's private API (``FMU2Slave._functions``, ``fmpy.l
 """
 from __future__ import annotations
 
-import collections
 import ctypes
 import math
 import shutil
@@ -16,6 +15,7 @@ from typing import Any
 
 from ..errors import ComponentDiverged, RunError, Terminated
 from . import log_proxy
+from .fmu_log import FmuLog
 
 # --------------------------------------------------------------------------------------------
 # instances
@@ -72,11 +72,15 @@ def _says_diverged(log_line: str) -> bool:
 class Instance:
     """One instantiated FMU2Slave with a logger that keeps the FMU's last messages."""
 
-    LOG_KEEP = 20
+    LOG_KEEP = 20  # messages of any level kept, and problems apart (fmu_log.py)
     fmi_version = 2  # in messages: fmi2Warning, fmi3Warning
-
-    # categories asked for with fmi2SetDebugLogging when the FMU declares them (problems, not chatter)
-    PROBLEM_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal")
+    # A call returned fmi2Fatal (fmi3Fatal): FMI allows no further call, fmi2FreeInstance included,
+    # so terminate_and_free leaves the instance alone. Not a formality: pythonfmu 0.7's error path
+    # has already released the Python instance, its class and its log queue when it returns
+    # fmi2Fatal, and its fmi2FreeInstance releases them again (reads and decrements freed memory:
+    # a segfault of the whole process now and then, every time under PYTHONMALLOC=debug). The
+    # instance's memory is left to the process's end. Our own components compensate (base.py).
+    fatal = False
 
     def __init__(self, cm, logging_on: bool = True):
         """``cm``: a :class:`~uavcosim.system.ComponentModel` (name, path, md)."""
@@ -90,7 +94,7 @@ class Instance:
 
         self.cm = cm
         self.name = cm.name
-        self.log: collections.deque = collections.deque(maxlen=self.LOG_KEEP)
+        self.log = FmuLog(self.LOG_KEEP)
         self.warnings = 0  # warning messages logged
         self.warn_calls = 0  # FMI calls that returned fmi2Warning (counted by the master's loop)
         self.failure_logged = False  # an ERROR/FATAL message was logged
@@ -127,9 +131,8 @@ class Instance:
         self.phase = "instantiate"
         self.call("instantiate", lambda: self.fmu.instantiate(callbacks=callbacks, loggingOn=logging_on))
         declared = [c.name for c in (cm.md.logCategories or [])]
-        wanted = [c for c in self.PROBLEM_CATEGORIES if c in declared]
-        if logging_on and wanted:
-            self.call("fmi2SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
+        if logging_on and declared:  # every category (none named = all): the level is filtered here (fmu_log.py)
+            self.call("fmi2SetDebugLogging", lambda: self.fmu.setDebugLogging(True, []))
         # raw entry points (status returned, not raised) for the hot loop
         f = self.fmu._functions
         self.c = self.fmu.component
@@ -151,9 +154,11 @@ class Instance:
     # -- error reporting
 
     def log_text(self) -> str:
+        """The FMU's last messages for a message of ours: every problem kept, with the last
+        messages of any level around them (see fmu_log.py)."""
         if not self.log:
             return "the FMU logged nothing"
-        return "FMU log (last messages):\n    " + "\n    ".join(self.log)
+        return "FMU log (last messages):\n    " + "\n    ".join(m.replace("\n", "\n      ") for m in self.log)
 
     def fail(self, what: str, status: int | None = None, t: float | None = None) -> RunError:
         """The error of a failed call: Terminated when a discarded fmi2DoStep says the
@@ -164,14 +169,17 @@ class Instance:
         pythonfmu-based FMUs answer fmi2Terminated = true after every discarded step, so the
         error they log (our components' guards) makes it a failure or a divergence."""
         t = self.t if t is None else t
+        if status == 4:
+            self.fatal = True
         label = {2: "discard", 3: "error", 4: "fatal"}.get(status, str(status)) if status is not None else ""
         when = f"at t = {t:.9g} s" if not math.isnan(t) else f"during {self.phase}"
         st = f" with status {status} ({label})" if status is not None else ""
         head = f"component '{self.name}' ({self.cm.path.name})"
         if status == 2 and what.startswith("fmi2DoStep"):
             if not self.failure_logged and self._status_query("getBooleanStatus", FMI2_TERMINATED):
+                said = f"; {self.log_text()}" if self.log else ""
                 return Terminated(f"{head} ended the simulation at t = {t:.9g} s "
-                                  "(fmi2DoStep: fmi2Discard, fmi2Terminated = true)", self.name, t)
+                                  f"(fmi2DoStep: fmi2Discard, fmi2Terminated = true){said}", self.name, t)
             last = self._status_query("getRealStatus", FMI2_LAST_SUCCESSFUL_TIME)
             if last is not None:
                 st += f", fmi2LastSuccessfulTime = {last:.9g} s"
@@ -258,6 +266,10 @@ class Instance:
 
     def terminate_and_free(self, terminate: bool = True) -> None:
         if self.fmu is None:
+            return
+        if self.fatal:  # no call after fmi2Fatal (see `fatal`)
+            self.fmu = None
+            self.cleanup()
             return
         try:
             if terminate:

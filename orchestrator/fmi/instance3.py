@@ -22,7 +22,6 @@ unchanged. fmpy's private API stays in :mod:`.instance` (``Instance.bare``).
 """
 from __future__ import annotations
 
-import collections
 import ctypes
 import math
 from typing import Any
@@ -30,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import RunError, Terminated
+from .fmu_log import FmuLog
 from .instance import Instance, extracted
 
 # ctypes type of each FMI 3.0 type that travels through its own buffer (Float64 is the Real buffer)
@@ -72,7 +72,7 @@ class Instance3(Instance):
     def __init__(self, cm, logging_on: bool = True):
         self.cm = cm
         self.name = cm.name
-        self.log: collections.deque = collections.deque(maxlen=self.LOG_KEEP)
+        self.log = FmuLog(self.LOG_KEEP)
         self.warnings = 0
         self.warn_calls = 0
         self.unzip_dir = None
@@ -106,9 +106,8 @@ class Instance3(Instance):
             self.terminate_and_free(terminate=False)
             raise RunError(f"{exc}{hint}") from None
         declared = [c.name for c in (md.logCategories or [])]
-        wanted = [c for c in self.PROBLEM_CATEGORIES if c in declared]
-        if logging_on and wanted:
-            self.call("fmi3SetDebugLogging", lambda: self.fmu.setDebugLogging(True, wanted))
+        if logging_on and declared:  # every category (none named = all): the level is filtered here (fmu_log.py)
+            self.call("fmi3SetDebugLogging", lambda: self.fmu.setDebugLogging(True, []))
         self.c = self.fmu.component
         self.c_obj = ctypes.c_void_p(self.c)
         self._elements = dict(getattr(cm, "elements", {}))  # stand-in vr -> (array vr, index, count)
@@ -195,7 +194,8 @@ class Instance3(Instance):
                 raise self.fail(f"fmi3DoStep(t = {t:.9g}, h = {h_c.value:g}) asked for event handling (eventHandlingNeeded = true); "
                                 "uavcosim does not use event mode (instantiated with eventModeUsed = false)", None, t)
             raise Terminated(f"component '{self.name}' ({self.cm.path.name}) ended the simulation: fmi3DoStep(t = {t:.9g}, "
-                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s", self.name, t)
+                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s"
+                             + (f"; {self.log_text()}" if self.log else ""), self.name, t)
 
         return do_step
 

@@ -21,7 +21,6 @@ The protocol is in :mod:`uavcosim.fmi.worker`.
 """
 from __future__ import annotations
 
-import collections
 import ctypes
 import math
 import mmap
@@ -38,6 +37,7 @@ from types import SimpleNamespace
 from .. import errors
 from ..errors import RunError
 from ..interrupts import STOP, Interrupted
+from .fmu_log import FmuLog
 from .instance import Instance
 from .instance3 import C_TYPES, Instance3
 from .model_description import is_fmi3
@@ -193,7 +193,7 @@ class IsolatedInstance(Instance):
 
     def __init__(self, cm, logging_on: bool = True, *, timeout: float | None = None):  # noqa: D107 - no Instance.__init__: nothing loads here
         self.cm, self.name = cm, cm.name
-        self.log = collections.deque(maxlen=self.LOG_KEEP)
+        self.log = FmuLog(self.LOG_KEEP)
         self.warnings = self.warn_calls = 0
         self.failure_logged = False  # as Instance: an ERROR/FATAL message makes a discard a failure
         self.unzip_dir = None

@@ -23,7 +23,6 @@ instance) and dies with its parent (PR_SET_PDEATHSIG on Linux), even while hangi
 """
 from __future__ import annotations
 
-import collections
 import ctypes
 import mmap
 import pickle
@@ -33,6 +32,7 @@ import struct
 import sys
 
 from ..errors import RunError
+from .fmu_log import FmuLog
 from .instance import Instance
 from .instance3 import Instance3
 from .model_description import is_fmi3
@@ -43,11 +43,11 @@ MAX_PACKET = 1 << 20
 STATE_CHUNK = MAX_PACKET - (1 << 16)  # bytes of FMU state per packet (room left for pickle's framing)
 
 
-class _StreamedLog(collections.deque):
+class _StreamedLog(FmuLog):
     """The instance's log, each message also sent to the parent at once."""
 
     def __init__(self, send, maxlen):
-        super().__init__(maxlen=maxlen)
+        super().__init__(maxlen)
         self._send = send
 
     def append(self, text):

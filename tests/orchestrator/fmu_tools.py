@@ -61,4 +61,7 @@ def build_all(dest: Path) -> dict[str, Path]:
     fixed = build("FixedStep", raw, canHandleVariableCommunicationStepSize=False)
     shutil.copy(fixed, dest / "FixedStep.fmu")
     out["FixedStep"] = dest / "FixedStep.fmu"
+    for name in ("Raiser", "Monitor"):  # plain third-party-style pythonfmu FMUs (no dependencies patched)
+        shutil.copy(build(name, raw), dest / f"{name}.fmu")
+        out[name] = dest / f"{name}.fmu"
     return out

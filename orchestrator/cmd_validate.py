@@ -1,7 +1,9 @@
-"""``uavcosim validate SCENARIO``: check a scenario against its FMUs without instantiating anything.
+"""``uavcosim validate SCENARIO``: check a scenario against its FMUs before anything runs (the FMUs are
+instantiated only in throw-away processes: see uavcosim.fmi.binary).
 
 Prints every problem (errors and warnings) at once, then the derived stepping order and the
-connections that carry a step of delay. Exit 1 if there is any error.
+connections that carry a step of delay. Exit 2 if there is any error (as `run` exits on bad
+input before anything runs).
 """
 from __future__ import annotations
 
@@ -34,7 +36,7 @@ def run(args) -> int:
         except InputError as exc:  # unreadable file: report and go on with the others
             print(f"error: {exc}")
             print(f"{path}: 1 error(s), 0 warning(s)")
-            rc = max(rc, 1)
+            rc = max(rc, 2)
     return rc
 
 
@@ -50,7 +52,7 @@ def _validate_one(args, path) -> int:
         _print_plan(v.system, v.plan)
     n_err = len(v.errors)
     print(f"{path}: {n_err} error(s), {len(v.problems) - n_err} warning(s)")
-    return 1 if n_err else 0
+    return 2 if n_err else 0
 
 
 def _print_plan(system, plan) -> None:

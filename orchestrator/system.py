@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .fmi.binary import binary_problem
+from .fmi.binary import binary_problem, initialisation_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
 from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
 from .fmi.types import kind as type_kind
@@ -281,9 +281,41 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
     check.times()
     check.references()
     check.telemetry()
+    if not errors_of(problems):
+        _check_initialisation(sc, comps, problems)
     if errors_of(problems):
         return None, problems
     return system, problems
+
+
+OUR_BUILD_TOOL = "via uavcosim_fmus.build"  # in the generationTool of the FMUs `uavcosim build` writes
+
+
+def _check_initialisation(sc: Scenario, comps: dict[str, ComponentModel], problems: list[Problem]) -> None:
+    """Initialise each of our FMI 2.0 components once in a throw-away process with the scenario's
+    start values (fmi/binary.py): what the component itself refuses at initialisation (a pitch at
+    the Euler singularity, a parameter out of its range) is an error before anything runs.
+
+    Only ours: their initialisation checks parameters and start values only (docs/interfaces.md),
+    whereas a third party's may depend on its connected inputs, which only the run sets. The
+    components are probed side by side (each probe is a process of its own)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def probe(name: str) -> tuple[str, str | None]:
+        cm, spec = comps[name], sc.components[name]
+        start = []
+        for var, value in spec.start_values().items():
+            v = cm.lookup(var)
+            start.append((v.type, v.vr, value))
+        return name, initialisation_problem(cm.path, cm.md.coSimulation.modelIdentifier, cm.md.guid, tuple(start),
+                                            sc.start_time)
+
+    ours = [n for n, cm in comps.items() if not is_fmi3(cm.md) and OUR_BUILD_TOOL in (cm.md.generationTool or "")]
+    with ThreadPoolExecutor(max(1, len(ours))) as pool:
+        for name, why in pool.map(probe, ours):
+            if why is not None:
+                problems.append(Problem("error", f"{sc.where('components', name)}: {comps[name].path.name} refuses the "
+                                        f"scenario's start values at initialisation: {why}"))
 
 
 def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str, ComponentModel]:
@@ -301,7 +333,7 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
                 msg = f"{where('fmu')}: {msg}"
             problems.append(Problem("error", msg))
             continue
-        why = binary_problem(path, md.coSimulation.modelIdentifier, is_fmi3(md))
+        why = binary_problem(path, md.coSimulation.modelIdentifier, is_fmi3(md), md.guid)
         if why is not None:
             problems.append(Problem("error", f"{where('fmu')}: {path}: {why}"))
             continue

@@ -5,7 +5,8 @@ with and a word its message must contain. Every case runs in-process through
 
 A case is ``(id, argv, exit code, word)``; ``argv`` may use ``{S}`` (the case's scenario file,
 written from ``SCENARIOS[id]``), ``{T}`` (a temporary folder), ``{FILE}`` (an existing plain
-file), ``{FMUS}`` (our built FMUs), ``{<name>}`` (a test FMU or a broken Misbehaver variant).
+file), ``{FMUS}`` (our built FMUs), ``{<name>}`` (a test FMU, a broken Misbehaver variant, or an FMU whose
+bundled Python is broken or edited in place).
 """
 from __future__ import annotations
 
@@ -109,6 +110,9 @@ SCENARIOS: dict[str, str | bytes] = {
     "fmu-missing-var": 'connections = ["m.tau_x -> m.tau_p_in"]\n' + MISB % ("Misbehaver", 0),
     "fmu-above-max": MISB % ("Misbehaver", 9),
     "fmu-mode-float": (MISB % ("Misbehaver", 0)).replace("mode = 0", "mode = 1.5"),
+    "fmu-py-missing-module": small().replace('"{Copy}"', '"{RaiserMissing}"'),
+    "fmu-py-syntax": small().replace('"{Copy}"', '"{RaiserSyntax}"'),
+    "ours-edited-in-place": OURS + '[components.position]\nfmu = "{PDEdited}"\n',
     # --- faults in the middle of a run
     "run-terminates": MISB % ("Misbehaver", 3),
     "run-discard": MISB % ("Misbehaver", 4),
@@ -133,7 +137,7 @@ CASES = [
     ("stop-nan", RUN, 2, "finite"),
     ("stop-1e12", RUN, 2, "macro steps"),
     ("large-output", RUN, 2, "--allow-large-output"),
-    ("large-output", VALIDATE, 1, "--allow-large-output"),
+    ("large-output", VALIDATE, 2, "--allow-large-output"),
     ("start-string", RUN, 2, "start_time"),
     ("unknown-top-key", RUN, 2, "colour"),
     ("unknown-sim-key", RUN, 2, "stop_tim"),
@@ -167,7 +171,7 @@ CASES = [
     ("duplicate-key", RUN, 2, "step = 0.02"),
     ("toml-syntax", RUN, 2, "TOML"),
     ("not-utf8", RUN, 2, "UTF-8"),
-    ("not-utf8", VALIDATE, 1, "UTF-8"),
+    ("not-utf8", VALIDATE, 2, "UTF-8"),
     ("extends-missing", RUN, 2, "/nonexistent/base.toml"),
     ("extends-self", RUN, 2, "circular"),
     # the command line
@@ -184,7 +188,7 @@ CASES = [
     ("cli", ["run", "{S}", "--out", "{FILE}"], 2, "is a file"),
     ("cli", ["run", "{S}", "--out", "{FILE}/sub"], 2, "which is a file"),
     ("ours", ["run", "{S}", "--fmu-dir", "{FILE}", "--out", "{T}/o"], 2, "is a file"),
-    ("ours", ["validate", "{S}", "--fmu-dir", "{FILE}"], 1, "is a file"),
+    ("ours", ["validate", "{S}", "--fmu-dir", "{FILE}"], 2, "is a file"),
     ("cli", ["run", "/nonexistent/s.toml"], 2, "does not exist"),
     ("cli", ["run", "{T}"], 2, "does not exist"),
     ("cli", ["launch", "{S}"], 2, "invalid choice"),
@@ -196,7 +200,7 @@ CASES = [
     ("fmu-v3", RUN, 2, 'fmiVersion="3.0"'),
     ("fmu-mid", RUN, 2, "modelIdentifier"),
     ("fmu-nobin", RUN, 2, "no binary for this platform"),
-    ("fmu-nobin", VALIDATE, 1, "no binary for this platform"),
+    ("fmu-nobin", VALIDATE, 2, "no binary for this platform"),
     ("fmu-garbage", RUN, 2, "cannot be loaded"),
     ("fmu-caus", RUN, 2, "causality 'outptu'"),
     ("fmu-notzip", RUN, 2, "not an FMU"),
@@ -209,10 +213,24 @@ CASES = [
     ("ours", ["run", "{S}", "--set", "plant.m=-1", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "'m' = -1"),
     ("ours", ["run", "{S}", "--set", "plant.Ix=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "'Ix' = 0"),
     ("ours", ["run", "{S}", "--set", "plant.dt_internal=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "dt_internal"),
-    ("ours", ["validate", "{S}", "--set", "plant.Iz=-1e-4", "--fmu-dir", "{FMUS}"], 1, "'Iz'"),
+    ("ours", ["validate", "{S}", "--set", "plant.Iz=-1e-4", "--fmu-dir", "{FMUS}"], 2, "'Iz'"),
     ("ours", ["run", "{S}", "--set", "attitude.divergence_limit=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "divergence_limit"),
+    # refused at initialisation by the component itself, in validate's (and run's) throw-away probe
     ("ours", ["run", "{S}", "--set", "plant.theta0=1.5707963267948966", "--fmu-dir", "{FMUS}", "--out", "{T}/o",
-              "--quiet", "--no-plots"], 1, "theta"),
+              "--quiet", "--no-plots"], 2, "theta0: theta = 1.5707963267948966 rad is at the Euler singularity"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=1.5707963267948966", "--fmu-dir", "{FMUS}"], 2,
+     "theta0: theta = 1.5707963267948966 rad is at the Euler singularity"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=1.5707960", "--fmu-dir", "{FMUS}"], 2, "theta0: theta = 1.570796 rad"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=-4.71238898038469", "--fmu-dir", "{FMUS}"], 2, "Euler singularity"),
+    # bundled Python that cannot be imported: a third party's pythonfmu FMU, ours edited in place
+    ("fmu-py-missing-module", VALIDATE, 2, "ModuleNotFoundError(\"No module named 'no_such_module_xyz'\")"),
+    ("fmu-py-missing-module", RUN, 2, "no_such_module_xyz"),
+    ("fmu-py-syntax", VALIDATE, 2, "SyntaxError(\"expected ':'\", ('resources/Raiser.py', "),
+    ("fmu-py-syntax", RUN, 2, "SyntaxError"),
+    ("ours-edited-in-place", ["validate", "{S}", "--fmu-dir", "{FMUS}"], 2,
+     "PositionPD: the bundled code uavcosim_PositionPD_"),
+    ("ours-edited-in-place", ["run", "{S}", "--fmu-dir", "{FMUS}", "--out", "{T}/o", "--quiet", "--no-plots"], 2,
+     "components/position_pd.py (changed)"),
     # faults in the middle of a run
     ("run-terminates", RUN, 0, "ended the simulation at t = 0.05 s"),
     ("run-discard", RUN, 1, "fmi2LastSuccessfulTime = 0.0525"),
@@ -267,11 +285,43 @@ def _misbehaver_variants(base: Path, dest: Path) -> dict[str, Path]:
 
 
 
+def _edited(fmu: Path, out: Path, member_suffix: str, edit) -> Path:
+    """``fmu`` unzipped, the member ending in ``member_suffix`` changed by ``edit``, zipped again."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename.endswith(member_suffix):
+                changed = edit(data)
+                assert changed != data, info.filename
+                data = changed
+            zout.writestr(info, data)
+    return out
+
+
+def _broken_python_variants(raiser: Path, dest: Path) -> dict[str, Path]:
+    """The Raiser (a plain pythonfmu FMU) whose bundled module imports a missing module, or has a
+    syntax error; our PositionPD with its bundled code edited in place."""
+    from uavcosim_fmus.build import build_all
+
+    ours = build_all(REPO / "build" / "fmus")  # {FMUS}: up to date in milliseconds when nothing changed
+    return {
+        "RaiserMissing": _edited(raiser, dest / "missing" / "Raiser.fmu", "resources/Raiser.py",
+                                 lambda d: b"import no_such_module_xyz\n" + d),
+        "RaiserSyntax": _edited(raiser, dest / "syntax" / "Raiser.fmu", "resources/Raiser.py",
+                                lambda d: d.replace(b"def do_step(self, current_time, step_size):",
+                                                    b"def do_step(self, current_time, step_size)")),
+        "PDEdited": _edited(ours["PositionPD"], dest / "edited" / "PositionPD.fmu",
+                            "/components/position_pd.py", lambda d: d + b"\nEDITED = True\n"),
+    }
+
+
 @pytest.fixture(scope="module")
 def fmu_files(tfmus, misbehaver, tmp_path_factory) -> dict[str, Path]:
     files = dict(tfmus)
     files["Misbehaver"] = misbehaver
     files.update(_misbehaver_variants(misbehaver, tmp_path_factory.mktemp("broken")))
+    files.update(_broken_python_variants(tfmus["Raiser"], tmp_path_factory.mktemp("broken_python")))
     return files
 
 

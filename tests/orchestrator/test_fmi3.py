@@ -240,7 +240,7 @@ def test_validate_suggests_the_fmi3_variable_meant_and_explains_arrays(scenario)
     assert any("connections[1]" in m and "variable 'f64_array_in' is an array (Float64[3]); address its elements, "
                "'f64_array_in[1]' .. 'f64_array_in[3]' (1-based), not the array (no element 'f64_array_in[4]')" in m for m in found), found
     assert any("record.add[0]" in m and "'f64_array_out' is an array (Float64[3]); address its elements" in m for m in found), found
-    assert main(["validate", str(path)]) == 1
+    assert main(["validate", str(path)]) == 2
 
 
 def test_array_elements_are_addressable_in_connections_faults_records_and_set(scenario):

@@ -104,7 +104,7 @@ def test_run_prints_validates_warnings_and_the_expected_size(write_scenario, tmp
     assert main(["validate", str(medium), "--no-build"]) == 0  # said, not refused
     assert "results.csv will be about 304 MB (2,000,001 rows x 8 columns)" in capsys.readouterr().out
     big = write_scenario(LONG.replace("stop_time = 12.0", "stop_time = 2e5"), "big.toml")
-    assert main(["validate", str(big), "--no-build"]) == 1
+    assert main(["validate", str(big), "--no-build"]) == 2
     assert "3,040 MB (20,000,001 rows x 8 columns), more than the limit of 1 GB; pass --allow-large-output" in capsys.readouterr().out
     assert main(["validate", str(big), "--no-build", "--allow-large-output"]) == 0
     assert main(["run", str(big), "--out", str(tmp_path / "big")]) == 2

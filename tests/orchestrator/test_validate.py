@@ -191,7 +191,7 @@ def test_fault_delay_is_checked_against_an_overridden_step_as_against_the_files(
     want = "faults[0].delay: delay 0.015 s is not an integer multiple of the macro step 0.01 s"
     errs_file, errs_override = errors(in_file)[0], errors(base, step=0.01)[0]
     assert [e.split(": ", 1)[1] for e in errs_file] == [e.split(": ", 1)[1] for e in errs_override] == [want]
-    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 1
+    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 2
 
 
 def test_delay_fault_never_rounds_a_delay_to_whole_samples():

@@ -128,7 +128,7 @@ def test_validate_cli_prints_all_problems(write_scenario, capsys):
     p = write_scenario(GOOD.replace('"s.y -> a.u"', '"s.yy -> a.u"').replace("gain = 2.0", "gian = 2.0"))
     rc = main(["validate", str(p)])
     out = capsys.readouterr().out
-    assert rc == 1
+    assert rc == 2
     assert "did you mean 'y'" in out and "did you mean 'gain'" in out and "2 error(s)" in out
 
 
@@ -156,7 +156,7 @@ def test_validate_several_files(write_scenario, tmp_path, capsys):
     bad.write_text("[simulation\n")
     rc = main(["validate", str(good), str(bad)])
     out = capsys.readouterr().out
-    assert rc == 1 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
+    assert rc == 2 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
 
 
 def test_times_outside_the_run_are_warnings(write_scenario):

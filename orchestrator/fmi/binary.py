@@ -3,12 +3,13 @@
 
 Checked before anything runs (``validate``, and ``run`` before it starts), in a throw-away
 subprocess (``probe_host.py``), so a binary that crashes the loader (garbage, a wrong
-architecture, a constructor that segfaults) costs that subprocess only. With the FMU's GUID the
-probe also instantiates the FMU once, with logging on: a pythonfmu FMU imports its bundled Python
-code there, so a missing module or a syntax error in it (or one of our FMUs edited in place) is
-reported with the FMU's own words before the run, not as a failure in the middle of it. The
-probe runs with the run's interpreter and environment (a pythonfmu FMU may import the
-environment's packages). Results are cached per file (path, size, modification time) for the
+architecture, a constructor that segfaults) costs that subprocess only. A pythonfmu FMU (ours
+among them: ``resources/slavemodule.txt``) is also instantiated there once, with logging on: it
+imports its bundled Python code at instantiation, so a missing module or a syntax error in it (or
+one of our FMUs edited in place) is reported with the FMU's own words before the run, not as a
+failure in the middle of it. That probe runs with the run's interpreter and environment (such an
+FMU may import the environment's packages); other FMUs are only loaded (``-I -S``: fast, nothing
+of the environment). Results are cached per file (path, size, modification time) for the
 life of the process.
 
 :func:`initialisation_problem` goes one step further for one component: start values of the
@@ -27,6 +28,7 @@ from pathlib import Path
 
 LOAD_TIMEOUT_S = 20.0
 PROBE_HOST = Path(__file__).resolve().with_name("probe_host.py")
+PYTHONFMU_MARKER = "resources/slavemodule.txt"  # a pythonfmu FMU: the module its library imports
 
 
 def platform_folder(fmi3: bool = False) -> str | None:
@@ -49,7 +51,7 @@ def library_suffix() -> str:
 
 def binary_problem(path: Path, model_identifier: str, fmi3: bool = False, guid: str | None = None) -> str | None:
     """Why the FMU's binary for this platform cannot be used, or None; with ``guid`` (FMI 2.0)
-    also why it cannot be instantiated."""
+    also why a pythonfmu FMU cannot be instantiated."""
     path = Path(path)
     try:
         st = path.stat()
@@ -95,7 +97,8 @@ def _binary_problem(path: str, _size: int, _mtime: int, model_identifier: str, f
                     "(is the modelIdentifier in modelDescription.xml right?)")
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         return f"no binary for this platform ({want}); binaries for: {', '.join(have) or 'none'}"
-    return _probe(fmu, want, None if guid is None else {"guid": guid})
+    python_inside = PYTHONFMU_MARKER in names  # only then is there code that instantiation imports
+    return _probe(fmu, want, {"guid": guid} if guid is not None and python_inside else None)
 
 
 def _probe(fmu: Path, member: str, instantiate: dict | None) -> str | None:

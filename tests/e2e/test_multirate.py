@@ -25,7 +25,7 @@ def test_a_10ms_controller_runs_every_second_macro_step_with_held_outputs(tmp_pa
 def test_a_step_that_does_not_divide_the_macro_step_is_refused(tmp_path):
     bad = tmp_path / "pd_7p5ms.toml"
     bad.write_text(f'extends = "{SCENARIO.as_posix()}"\n\n[components.position]\nstep = 0.0075\n')
-    for command, code in (("validate", 1), ("run", 2)):  # validate: problems found; run: bad input
+    for command, code in (("validate", 2), ("run", 2)):  # bad input: validate and run alike
         args = (command, bad) if command == "validate" else (command, bad, "--out", tmp_path / "out")
         proc = uavcosim(*args)
         text = proc.stderr + proc.stdout

@@ -57,6 +57,7 @@ def test_a_geofence_crash_ends_the_run_terminated_with_the_rows_up_to_it(tmp_pat
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["status"] == "terminated", metrics["message"]
     assert "component 'safety' (FlightSafety.fmu) ended the simulation at t = " in metrics["message"]
+    assert "crash flag 1 (geofence): |x| = " in metrics["message"]  # the FMU's own line, quoted (fmi/fmu_log.py)
     t_crash = metrics["simulated_time_s"]
     assert 0.5 < t_crash < 3.0  # during the x move, before the stop time
     (line,) = [w for w in metrics["warnings"] if "crash flag" in w]

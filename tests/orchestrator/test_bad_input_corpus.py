@@ -5,7 +5,8 @@ with and a word its message must contain. Every case runs in-process through
 
 A case is ``(id, argv, exit code, word)``; ``argv`` may use ``{S}`` (the case's scenario file,
 written from ``SCENARIOS[id]``), ``{T}`` (a temporary folder), ``{FILE}`` (an existing plain
-file), ``{FMUS}`` (our built FMUs), ``{<name>}`` (a test FMU or a broken Misbehaver variant).
+file), ``{FMUS}`` (our built FMUs), ``{<name>}`` (a test FMU, a broken Misbehaver variant, or an FMU whose
+bundled Python is broken or edited in place).
 """
 from __future__ import annotations
 
@@ -109,6 +110,9 @@ SCENARIOS: dict[str, str | bytes] = {
     "fmu-missing-var": 'connections = ["m.tau_x -> m.tau_p_in"]\n' + MISB % ("Misbehaver", 0),
     "fmu-above-max": MISB % ("Misbehaver", 9),
     "fmu-mode-float": (MISB % ("Misbehaver", 0)).replace("mode = 0", "mode = 1.5"),
+    "fmu-py-missing-module": small().replace('"{Copy}"', '"{RaiserMissing}"'),
+    "fmu-py-syntax": small().replace('"{Copy}"', '"{RaiserSyntax}"'),
+    "ours-edited-in-place": OURS + '[components.position]\nfmu = "{PDEdited}"\n',
     # --- faults in the middle of a run
     # --- times outside the run (system.py, _Checker.times: never acting is an error)
     "fault-start-after-stop": small('[[faults]]\ntarget = "s.y -> a.u"\ntype = "gain"\nk = 2.0\nstart = 5.0\n'),
@@ -219,8 +223,22 @@ CASES = [
     ("ours", ["run", "{S}", "--set", "plant.dt_internal=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "dt_internal"),
     ("ours", ["validate", "{S}", "--set", "plant.Iz=-1e-4", "--fmu-dir", "{FMUS}"], 2, "'Iz'"),
     ("ours", ["run", "{S}", "--set", "attitude.divergence_limit=0", "--fmu-dir", "{FMUS}", "--out", "{T}/o"], 2, "divergence_limit"),
+    # refused at initialisation by the component itself, in validate's (and run's) throw-away probe
     ("ours", ["run", "{S}", "--set", "plant.theta0=1.5707963267948966", "--fmu-dir", "{FMUS}", "--out", "{T}/o",
-              "--quiet", "--no-plots"], 1, "theta"),
+              "--quiet", "--no-plots"], 2, "theta0: theta = 1.5707963267948966 rad is at the Euler singularity"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=1.5707963267948966", "--fmu-dir", "{FMUS}"], 2,
+     "theta0: theta = 1.5707963267948966 rad is at the Euler singularity"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=1.5707960", "--fmu-dir", "{FMUS}"], 2, "theta0: theta = 1.570796 rad"),
+    ("ours", ["validate", "{S}", "--set", "plant.theta0=-4.71238898038469", "--fmu-dir", "{FMUS}"], 2, "Euler singularity"),
+    # bundled Python that cannot be imported: a third party's pythonfmu FMU, ours edited in place
+    ("fmu-py-missing-module", VALIDATE, 2, "ModuleNotFoundError(\"No module named 'no_such_module_xyz'\")"),
+    ("fmu-py-missing-module", RUN, 2, "no_such_module_xyz"),
+    ("fmu-py-syntax", VALIDATE, 2, "SyntaxError(\"expected ':'\", ('resources/Raiser.py', "),
+    ("fmu-py-syntax", RUN, 2, "SyntaxError"),
+    ("ours-edited-in-place", ["validate", "{S}", "--fmu-dir", "{FMUS}"], 2,
+     "PositionPD: the bundled code uavcosim_PositionPD_"),
+    ("ours-edited-in-place", ["run", "{S}", "--fmu-dir", "{FMUS}", "--out", "{T}/o", "--quiet", "--no-plots"], 2,
+     "components/position_pd.py (changed)"),
     # times outside the run, and validate's exit code for what `run` refuses (2 both)
     ("fault-start-after-stop", RUN, 2, "faults[0].start: t = 5 s is after the stop time: the fault would never act"),
     ("fault-start-after-stop", VALIDATE, 2, "would never act"),
@@ -291,11 +309,43 @@ def _misbehaver_variants(base: Path, dest: Path) -> dict[str, Path]:
 
 
 
+def _edited(fmu: Path, out: Path, member_suffix: str, edit) -> Path:
+    """``fmu`` unzipped, the member ending in ``member_suffix`` changed by ``edit``, zipped again."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename.endswith(member_suffix):
+                changed = edit(data)
+                assert changed != data, info.filename
+                data = changed
+            zout.writestr(info, data)
+    return out
+
+
+def _broken_python_variants(raiser: Path, dest: Path) -> dict[str, Path]:
+    """The Raiser (a plain pythonfmu FMU) whose bundled module imports a missing module, or has a
+    syntax error; our PositionPD with its bundled code edited in place."""
+    from uavcosim_fmus.build import build_all
+
+    ours = build_all(REPO / "build" / "fmus")  # {FMUS}: up to date in milliseconds when nothing changed
+    return {
+        "RaiserMissing": _edited(raiser, dest / "missing" / "Raiser.fmu", "resources/Raiser.py",
+                                 lambda d: b"import no_such_module_xyz\n" + d),
+        "RaiserSyntax": _edited(raiser, dest / "syntax" / "Raiser.fmu", "resources/Raiser.py",
+                                lambda d: d.replace(b"def do_step(self, current_time, step_size):",
+                                                    b"def do_step(self, current_time, step_size)")),
+        "PDEdited": _edited(ours["PositionPD"], dest / "edited" / "PositionPD.fmu",
+                            "/components/position_pd.py", lambda d: d + b"\nEDITED = True\n"),
+    }
+
+
 @pytest.fixture(scope="module")
 def fmu_files(tfmus, misbehaver, tmp_path_factory) -> dict[str, Path]:
     files = dict(tfmus)
     files["Misbehaver"] = misbehaver
     files.update(_misbehaver_variants(misbehaver, tmp_path_factory.mktemp("broken")))
+    files.update(_broken_python_variants(tfmus["Raiser"], tmp_path_factory.mktemp("broken_python")))
     return files
 
 

@@ -21,6 +21,7 @@ MAX_STEPS = 10**9  # macro steps of one run: at tens of microseconds per step, b
 LARGE_OUTPUT_BYTES = 100e6  # results.csv larger than this: validate and run say how large it will be
 OUTPUT_LIMIT_BYTES = 1e9  # larger than this: refused unless asked (--allow-large-output)
 COUPLINGS = ("gauss-seidel", "jacobi")
+STEP_LEVELS = (10.0, 90.0)  # [[metrics.step_response]] rise levels by default, % of the step (Table 7's)
 ISOLATIONS = ("none", "process")  # where a component's FMU runs: in the run's process, or in its own worker
 
 # fault type -> {parameter: default}; the one home of fault parameters and their defaults
@@ -157,10 +158,22 @@ class TrackingSpec:
 
 
 @dataclass
+class StepResponseSpec:
+    """[[metrics.step_response]]: rise and peak times of each pair's step (metrics.step_response)."""
+
+    name: str
+    pairs: dict[str, tuple[str, str]]  # label -> (reference, actual)
+    start: dict[str, float]  # label -> the step's time (s); every label has one
+    end: dict[str, float]  # label -> the window's end (s); absent: the run's end
+    levels: tuple[float, ...] = STEP_LEVELS  # rise levels, % of the step
+
+
+@dataclass
 class MetricsSpec:
     fitness: list[FitnessSpec] = field(default_factory=list)
     tracking: list[TrackingSpec] = field(default_factory=list)
     final: list[str] = field(default_factory=list)
+    step_response: list[StepResponseSpec] = field(default_factory=list)
 
     def variables(self) -> list[str]:
         out: list[str] = []
@@ -169,6 +182,9 @@ class MetricsSpec:
                 out += [a, b]
         for t in self.tracking:
             for a, b in t.pairs.values():
+                out += [a, b]
+        for s in self.step_response:
+            for a, b in s.pairs.values():
                 out += [a, b]
         out += self.final
         return out

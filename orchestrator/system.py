@@ -450,6 +450,11 @@ class _Checker:
                 for w in wins:
                     if w is not None and (w[0] < t0 - 1e-12 or w[1] > tf + 1e-12):
                         problems.append(Problem("warning", f"{sc.where('metrics', kind, j)}: window [{w[0]:g}, {w[1]:g}] s is not inside the run [{t0:g}, {tf:g}] s"))
+        for j, g in enumerate(sc.metrics.step_response):
+            for k, times in (("start", g.start), ("end", g.end)):
+                for label, t in times.items():
+                    if not (t0 - 1e-12 <= t <= tf + 1e-12):
+                        problems.append(Problem("warning", f"{sc.where('metrics', 'step_response', j, k, label)}: t = {t:g} s is outside the run [{t0:g}, {tf:g}] s (its values will be null)"))
 
     def references(self) -> None:
         """Recorded, metric and plotted variables exist."""
@@ -460,7 +465,8 @@ class _Checker:
                 resolve(VarRef.parse(x), ("record", tab, j))
         for j, x in enumerate(sc.metrics.final):
             resolve(VarRef.parse(x), ("metrics", "final", j))
-        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking)):
+        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking),
+                            ("step_response", sc.metrics.step_response)):
             for j, g in enumerate(group):
                 for label, (a, b) in g.pairs.items():
                     for x in (a, b):

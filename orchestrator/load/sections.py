@@ -20,6 +20,7 @@ from ..model import (
     FAULT_TYPES,
     ISOLATIONS,
     MAX_STEPS,
+    STEP_LEVELS,
     ComponentSpec,
     Connection,
     FaultEventSpec,
@@ -29,6 +30,7 @@ from ..model import (
     PlotSpec,
     RecordSpec,
     Scenario,
+    StepResponseSpec,
     TrackingSpec,
     VarRef,
     default_fault_name,
@@ -43,7 +45,8 @@ SIM_KEYS = ("start_time", "stop_time", "step", "coupling", "order", "divergence_
             "step_timeout")
 COMP_KEYS = ("fmu", "parameters", "start", "variables", "units", "step", "use_default_step", "feedthrough", "isolation")
 RECORD_KEYS = ("variables", "add", "interval")
-METRIC_KEYS = ("fitness", "tracking", "final")
+METRIC_KEYS = ("fitness", "tracking", "step_response", "final")
+STEP_RESPONSE_KEYS = ("name", "pairs", "start", "end", "levels")
 PLOT_KEYS = ("title", "file", "panels", "true_values", "window")
 
 
@@ -526,12 +529,57 @@ def _metrics(ctx: Reader, doc: dict) -> MetricsSpec:
                 ctx.error(key + ("windows",), "expected a list of windows [[t_from, t_to], ...]")
         name = ctx.string(tt, "name", key, f"tracking{j}" if j else "tracking")
         metrics.tracking.append(TrackingSpec(name, _pairs(ctx, tt, key), wins))
-    for group in (metrics.fitness, metrics.tracking):
-        names = [g.name for g in group]
-        for n in sorted({x for x in names if names.count(x) > 1}):
-            ctx.error(("metrics",), f"metric name '{n}' is used more than once")
+    for j, st in enumerate(_metric_tables(ctx, met, "step_response")):
+        metrics.step_response.append(_step_response(ctx, st, ("metrics", "step_response", j), j))
+    # one namespace: each group is a key of metrics.json's "metrics"
+    names = [g.name for group in (metrics.fitness, metrics.tracking, metrics.step_response) for g in group]
+    for n in sorted({x for x in names if names.count(x) > 1}):
+        ctx.error(("metrics",), f"metric name '{n}' is used more than once")
     metrics.final = ctx.varrefs(met.get("final", []), ("metrics", "final"))
     return metrics
+
+
+def _step_response(ctx: Reader, st: dict, key: tuple, j: int) -> StepResponseSpec:
+    """One [[metrics.step_response]]: pairs, each label's step time (``start``, required) and
+    optional window end (``end``), the rise levels in % of the step (``levels``)."""
+    ctx.check_keys(st, STEP_RESPONSE_KEYS, key)
+    name = ctx.string(st, "name", key, f"step_response{j}" if j else "step_response")
+    pairs = _pairs(ctx, st, key)
+    start = _label_times(ctx, st, "start", pairs, key, required=True)
+    end = _label_times(ctx, st, "end", pairs, key, required=False)
+    for label, t_end in end.items():
+        if label in start and t_end <= start[label]:
+            ctx.error(key + ("end", label), f"expected a time after start.{label} = {start[label]:g} s, got {t_end:g}")
+    levels = st.get("levels", list(STEP_LEVELS))
+    if not (isinstance(levels, list) and levels and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                                        and float(v).is_integer() and 0 < v <= 100 for v in levels)
+            and len(set(levels)) == len(levels)):
+        ctx.error(key + ("levels",), f"expected a list of distinct whole percentages in (0, 100], e.g. [10, 90], got {levels!r}")
+        levels = list(STEP_LEVELS)
+    return StepResponseSpec(name, pairs, start, end, tuple(float(v) for v in levels))
+
+
+def _label_times(ctx: Reader, st: dict, k: str, pairs: dict, key: tuple, *, required: bool) -> dict[str, float]:
+    """``k = { label = s, ... }`` of a step_response table: a time per label of ``pairs`` (every
+    label when ``required``)."""
+    if k not in st and not required:
+        return {}
+    tab = st.get(k)
+    example = ", ".join(f"{label} = <s>" for label in pairs) or "x = 10.0"
+    if not isinstance(tab, dict):
+        ctx.error(key + (k,), f"expected a table of step times in s per pair label, e.g. {k} = {{ {example} }}, got {tab!r}")
+        return {}
+    out: dict[str, float] = {}
+    for label, v in tab.items():
+        if label not in pairs:
+            ctx.error(key + (k, label), f"'{label}' is not a label of pairs{suggest(label, pairs)}; pairs: {', '.join(pairs)}")
+        elif ctx.number_value(v, key + (k, label)):
+            out[label] = float(v)
+    if required:
+        for label in pairs:
+            if label not in tab:
+                ctx.error(key + (k,), f"no step time for pair '{label}'; expected {k} = {{ {example} }}")
+    return out
 
 
 def _plots(ctx: Reader, doc: dict) -> list[PlotSpec]:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uavcosim import metrics as M
-from uavcosim.model import FitnessSpec, MetricsSpec, TrackingSpec
+from uavcosim.model import FitnessSpec, MetricsSpec, StepResponseSpec, TrackingSpec
 
 
 def test_fitness_eq43_hand_computed():
@@ -49,3 +49,75 @@ def test_compute_from_spec():
     assert out["pos"]["x"]["windows"][0]["max"] == 1.0
     assert out["pos"]["x"]["windows"][1]["rms"] == 0.0
     assert out["final"] == {"y.p": 1.0}
+
+
+# --- step response (Table 7): a piecewise-linear answer on a 0.25 s grid, every crossing exact
+T = np.arange(0.0, 10.0 + 1e-9, 0.25)
+
+
+def _ramp_and_back():
+    """Reference 0 -> 2 at t = 2 s; the answer rises at 1 m/s to 2.5 m (t = 4.5 s), falls back to 2 m at 5 s."""
+    ref = np.where(T > 2.0, 2.0, 0.0)
+    act = np.clip(T - 2.0, 0.0, None)
+    act = np.where(T > 4.5, np.maximum(2.5 - (T - 4.5), 2.0), act)
+    return ref, act
+
+
+def test_step_response_rise_peak_overshoot_hand_computed():
+    ref, act = _ramp_and_back()
+    out = M.step_response(T, ref, act, start=2.0)
+    # 10 % of 2 m = 0.2 m at t = 2.2 s (between the samples 2.0 and 2.25), 90 % = 1.8 m at 3.8 s
+    assert out["rise_10"] == pytest.approx(0.2, abs=1e-12)
+    assert out["rise_90"] == pytest.approx(1.8, abs=1e-12)
+    assert out["peak_time"] == pytest.approx(2.5, abs=1e-12)
+    assert out["overshoot"] == pytest.approx(25.0, abs=1e-12)
+    assert out["step"] == 2.0 and out["start"] == 2.0 and out["end"] == 10.0
+
+
+def test_step_response_levels_and_window_end():
+    ref, act = _ramp_and_back()
+    out = M.step_response(T, ref, act, start=2.0, end=4.0, levels=(50.0, 100.0))
+    assert set(out) >= {"rise_50", "rise_100"} and "rise_10" not in out
+    assert out["rise_50"] == pytest.approx(1.0, abs=1e-12) and out["rise_100"] == pytest.approx(2.0, abs=1e-12)
+    # the window ends at 4 s, before the peak: the largest value there is exactly the step, no overshoot
+    assert out["overshoot"] == 0.0 and out["peak_time"] is None and out["end"] == 4.0
+
+
+def test_step_response_downward_step_without_overshoot():
+    ref = np.where(T > 1.0, -1.0, 1.0)  # a step of -2 m at 1 s
+    act = np.where(T > 1.0, np.maximum(1.0 - (T - 1.0), -1.0), 1.0)  # -1 m/s until it arrives, at 3 s
+    out = M.step_response(T, ref, act, start=1.0)
+    assert out["step"] == -2.0
+    assert out["rise_10"] == pytest.approx(0.2, abs=1e-12) and out["rise_90"] == pytest.approx(1.8, abs=1e-12)
+    assert out["overshoot"] == 0.0 and out["peak_time"] is None
+
+
+def test_step_response_initial_value_is_the_reference_before_the_start():
+    # a reference that has switched at the start sample itself: r0 is the sample before (0), not 2
+    ref = np.where(T >= 2.0, 2.0, 0.0)
+    act = np.clip(T - 2.0, 0.0, 2.0)
+    assert M.step_response(T, ref, act, start=2.0)["rise_90"] == pytest.approx(1.8, abs=1e-12)
+    # from the first sample (z's step at 0 s) r0 is the reference's first value
+    ref0 = np.where(T > 0.0, 1.0, 0.0)
+    out = M.step_response(T, ref0, np.clip(T, 0.0, 1.0), start=0.0)
+    assert out["step"] == 1.0 and out["rise_10"] == pytest.approx(0.1, abs=1e-12)
+
+
+def test_step_response_there_at_once_never_there_and_no_step():
+    ref = np.where(T > 2.0, 1.0, 0.0)
+    early = np.where(T >= 1.0, 0.5, 0.0)  # halfway before the step, never beyond
+    out = M.step_response(T, ref, early, start=2.0)
+    assert out["rise_10"] == 0.0 and out["rise_90"] is None and out["overshoot"] == 0.0
+    flat = M.step_response(T, np.ones_like(T), T, start=2.0)
+    assert flat["step"] is None and flat["rise_10"] is None and flat["overshoot"] is None and flat["peak_time"] is None
+    empty = M.step_response(T, ref, early, start=20.0)
+    assert empty["end"] is None and empty["rise_90"] is None
+
+
+def test_compute_step_response_group():
+    ref, act = _ramp_and_back()
+    data = {"r.x": ref, "y.x": act}
+    spec = MetricsSpec(step_response=[StepResponseSpec("steps", {"x": ("r.x", "y.x")}, {"x": 2.0}, {"x": 4.0})])
+    out = M.compute(spec, T, data.__getitem__)
+    assert out["steps"]["x"] == M.step_response(T, ref, act, 2.0, 4.0)
+    assert spec.variables() == ["r.x", "y.x"]

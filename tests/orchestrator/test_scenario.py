@@ -226,3 +226,41 @@ def test_overrides_address_simulation_and_faults_by_name(tmp_path):
     assert "override faults.weak.kk: faults[0].kk: unknown key 'kk' (did you mean 'k'?)" in text
     assert "override faults.weak.events[0].k: faults[0].events[0].k: expected a number, got 'x'" in text
     assert len(err.value.problems) == 5
+
+
+def test_step_response_metric_parses(tmp_path):
+    p = tmp_path / "sr.toml"
+    p.write_text(BASE + """
+[[metrics.step_response]]
+pairs = { y = ["s.y", "a.y"], u = ["s.y", "a.u"] }
+start = { y = 0.2, u = 0.0 }
+end = { y = 0.6 }
+levels = [10, 50, 90]
+""")
+    g = load_scenario(p).metrics.step_response[0]
+    assert g.name == "step_response" and g.start == {"y": 0.2, "u": 0.0} and g.end == {"y": 0.6}
+    assert g.levels == (10.0, 50.0, 90.0)
+
+
+def test_step_response_metric_errors_name_file_and_key(tmp_path):
+    p = tmp_path / "bad_sr.toml"
+    p.write_text(BASE + """
+[[metrics.fitness]]
+name = "steps"
+pairs = { y = ["s.y", "a.y"] }
+[[metrics.step_response]]
+name = "steps"
+pairs = { y = ["s.y", "a.y"], u = ["s.y", "a.u"] }
+start = { y = 0.5, w = 1.0 }
+end = { y = 0.5 }
+levels = [10, 95.5]
+""")
+    _, errs = msgs(p)
+    text = "\n".join(errs)
+    assert f"{p}: metrics.step_response[0].start.w: 'w' is not a label of pairs" in text
+    assert f"{p}: metrics.step_response[0].start: no step time for pair 'u'" in text
+    assert f"{p}: metrics.step_response[0].end.y: expected a time after start.y = 0.5 s, got 0.5" in text
+    assert f"{p}: metrics.step_response[0].levels: expected a list of distinct whole percentages" in text
+    assert "metric name 'steps' is used more than once" in text
+    p.write_text(BASE + '[[metrics.step_response]]\npairs = { y = ["s.y", "a.y"] }\n')
+    assert any(f"{p}: metrics.step_response[0].start: expected a table of step times" in e for e in msgs(p)[1])

@@ -1,4 +1,9 @@
-"""``uavcosim report [--out DIR] [--step H]``: rerun the paper's experiments, write one report."""
+"""``uavcosim report [--out DIR] [--step H] [--setting NAME ...]``: rerun the paper's experiments, write one report.
+
+A setting of the manifest with its own ``manifest`` (the flight test, scenarios/flight/report.toml)
+is a report of its own kind: seed campaigns through the campaign engine, written into
+``DIR/flight/`` (orchestrator/paper/flight.py).
+"""
 from __future__ import annotations
 
 import argparse
@@ -7,7 +12,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from .errors import RunError
+from .errors import InputError, RunError
 from .paper import report
 
 DEFAULT_MANIFEST = Path("scenarios") / "paper" / "report.toml"
@@ -17,16 +22,47 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="results/report", help="where report.md, figures/, metrics/ and runs/ go (default results/report)")
     p.add_argument("--step", type=float, metavar="H", help="macro step (s) for the sampled-data runs (default: the scenarios' 0.005)")
     p.add_argument("--manifest", metavar="FILE", default=str(DEFAULT_MANIFEST), help=f"experiments and the paper's values (default {DEFAULT_MANIFEST})")
-    p.add_argument("--setting", action="append", metavar="NAME", help="run only this setting of the manifest (repeatable), e.g. sampled")
+    p.add_argument("--setting", action="append", metavar="NAME", help="run only this setting of the manifest (repeatable), e.g. sampled, flight")
     p.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2: the machine's cores)")
-    p.add_argument("--reuse", action="store_true", help="re-render from the runs already in DIR/runs instead of running again")
+    p.add_argument("--reuse", action="store_true", help="re-render from the runs already in DIR/runs (DIR/flight/runs) instead of running again")
+    p.add_argument("--seeds", type=int, metavar="N", help="flight setting: noise seeds per scheme (default the flight manifest's; "
+                   "also caps the seeds of its sensitivity sweeps and other scenarios)")
+
+
+def _command(args: argparse.Namespace) -> str:
+    argv = [a for a in sys.argv[2:] if a != "--reuse"]  # the command that reproduces the runs
+    return ("uavcosim report " + " ".join(shlex.quote(a) for a in argv)).strip() if sys.argv[1:2] == ["report"] else "uavcosim report"
+
+
+def _split_settings(manifest: dict, manifest_path: Path, chosen: list[str] | None) -> tuple[list[str], list[str]]:
+    """(paper settings, settings with their own manifest) to run; an unknown name is an error."""
+    settings = manifest["settings"]
+    for name in chosen or []:
+        if name not in settings:
+            raise InputError(f"{manifest_path}: --setting {name}: no such setting; settings: {', '.join(settings)}")
+    names = chosen or list(settings)
+    return [s for s in names if "manifest" not in settings[s]], [s for s in names if "manifest" in settings[s]]
 
 
 def run(args: argparse.Namespace) -> int:
     manifest_path = Path(args.manifest)
-    manifest = report.load_manifest(manifest_path)
-    exps = report.experiments(manifest, manifest_path.parent, args.setting)
+    doc = report.load_manifest_document(manifest_path)
     out = Path(args.out)
+    from .paper.flight_manifest import is_flight_manifest
+
+    if is_flight_manifest(doc):  # --manifest names a flight manifest itself
+        return _run_flight(manifest_path, out, args)
+    manifest = report.check_manifest(doc, manifest_path)
+    paper, own = _split_settings(manifest, manifest_path, args.setting)
+    if paper:
+        _run_paper(manifest, manifest_path, paper, out, args)
+    for name in own:
+        _run_flight(manifest_path.parent / manifest["settings"][name]["manifest"], out, args)
+    return 0
+
+
+def _run_paper(manifest: dict, manifest_path: Path, settings: list[str], out: Path, args: argparse.Namespace) -> None:
+    exps = report.experiments(manifest, manifest_path.parent, settings)
     if args.reuse:
         results = report.reuse_runs(exps, out / "runs")
     else:
@@ -39,11 +75,22 @@ def run(args: argparse.Namespace) -> int:
         src = r.out_dir / "metrics.json"
         if src.is_file():
             shutil.copyfile(src, metrics_dir / f"{r.experiment.name}.json")
-    argv = [a for a in sys.argv[2:] if a != "--reuse"]  # the command that reproduces the runs
-    command = "uavcosim report " + " ".join(shlex.quote(a) for a in argv) if sys.argv[1:2] == ["report"] else "uavcosim report"
-    path = report.write_report(manifest, results, out, command=command.strip(), step=args.step)
+    path = report.write_report(manifest, results, out, command=_command(args), step=args.step)
     print(f"report: {path}", file=sys.stderr)
     failed = [r.experiment.name for r in results if r.status != "complete"]
     if len(failed) == len(results):
         raise RunError(f"no experiment completed; see {path}")
+
+
+def _run_flight(flight_manifest: Path, out: Path, args: argparse.Namespace) -> int:
+    from .cmd_build import cli_builder
+    from .interrupts import immediate
+    from .paper import flight
+    from .paper.flight_manifest import load_flight_manifest
+
+    m = load_flight_manifest(flight_manifest, seeds=args.seeds)
+    with immediate("while the flight campaigns ran"):  # the runs are in the campaign workers' sandboxes
+        path = flight.run_flight_report(m, out / "flight", command=_command(args), reuse=args.reuse, builder=cli_builder,
+                                        log=lambda msg: print(msg, file=sys.stderr, flush=True))
+    print(f"report: {path}", file=sys.stderr)
     return 0

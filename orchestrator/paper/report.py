@@ -53,24 +53,32 @@ class ExperimentRun:
         return (self.metrics or {}).get("status", "failed")
 
 
-def load_manifest(path: Path) -> dict:
+def load_manifest_document(path: Path) -> dict:
+    """The manifest's TOML as read (a paper manifest, or a flight one: paper/flight_manifest.py)."""
     try:
         with open(path, "rb") as fh:
-            manifest = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
         raise InputError(f"{path}: report manifest not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
+
+
+def check_manifest(manifest: dict, path: Path) -> dict:
     for key in ("schemes", "settings", "cases", "true_values", "paper"):
         if key not in manifest:
             raise InputError(f"{path}: missing key '{key}' (see scenarios/paper/report.toml)")
     return manifest
 
 
+def load_manifest(path: Path) -> dict:
+    return check_manifest(load_manifest_document(path), path)
+
+
 def experiments(manifest: dict, folder: Path, settings: list[str] | None = None) -> list[Experiment]:
     out = []
     for setting, s in manifest["settings"].items():
-        if settings and setting not in settings:
+        if (settings and setting not in settings) or "manifest" in s:  # a setting with its own manifest (flight)
             continue
         for case in manifest["cases"]:
             for scheme in manifest["schemes"]:

@@ -1,0 +1,184 @@
+"""The flight report's manifest (scenarios/flight/report.toml): read, validate, resolve scenarios.
+
+One reader, every problem reported with the file and key (``FILE: seeds.count: expected ...``).
+Scenario names are templates with ``{scheme}``, relative to the manifest's folder.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+from .report import load_manifest_document
+
+KIND = "flight"
+GROUP_KEYS = ("fitness", "fitness_estimate", "step_response", "step_response_estimate")
+
+
+@dataclass(frozen=True)
+class Uncertain:
+    key: str  # comp.var
+    what: str
+    swept: str | None  # "noise" | "lag" | None
+
+
+@dataclass
+class FlightManifest:
+    path: Path
+    title: str
+    schemes: list[str]
+    seed_key: str
+    crash_flag: str  # campaign column of the crash monitor's final flag
+    groups: dict[str, str]  # GROUP_KEYS -> metric group name
+    overshoot_band: float  # %
+    workers: int
+    timeout: float
+    seed_scenario: str
+    first_seed: int
+    seed_count: int
+    case_scenarios: list[str]
+    case_seeds: int
+    sens_scenario: str
+    sens_seeds: int
+    noise_key: str
+    noise: list[float]
+    lag_key: str
+    lag: list[float]
+    crash_flags: dict[int, str]
+    gazebo: dict[str, tuple[float, float]]
+    uncertain: list[Uncertain]
+    paper: dict
+    stop_time: float | None = None  # s; None: the scenarios' own
+
+    @property
+    def folder(self) -> Path:
+        return self.path.parent
+
+    def seeds(self, count: int | None = None) -> list[int]:
+        n = self.seed_count if count is None else min(count, self.seed_count)
+        return list(range(self.first_seed, self.first_seed + n))
+
+    def scenario(self, template: str, scheme: str) -> Path:
+        """The scenario file of ``template`` for ``scheme`` (checked to exist when loaded)."""
+        return (self.folder / template.format(scheme=scheme)).resolve()
+
+
+def is_flight_manifest(doc: dict) -> bool:
+    return doc.get("kind") == KIND
+
+
+class _Reader:
+    """Typed getters that collect 'FILE: key: expected ...' problems and return a default."""
+
+    def __init__(self, path: Path):
+        self.path, self.errors = path, []
+
+    def get(self, table: dict, key: str, where: str, kind, default=None, *, required=True, check=None, expected=""):
+        full = f"{where}.{key}" if where else key
+        if key not in table:
+            if required:
+                self.errors.append(f"{self.path}: {full}: missing; expected {expected or kind.__name__}")
+            return default
+        v = table[key]
+        ok = isinstance(v, kind) and not (isinstance(v, bool) and kind is not bool) and (check is None or check(v))
+        if not ok:
+            self.errors.append(f"{self.path}: {full}: expected {expected or kind.__name__}, got {v!r}")
+            return default
+        return v
+
+    def numbers(self, table: dict, key: str, where: str, *, lo: float = 0.0) -> list[float]:
+        v = self.get(table, key, where, list, [], expected=f"a non-empty list of distinct numbers >= {lo:g}",
+                     check=lambda x: bool(x) and all(isinstance(e, int | float) and not isinstance(e, bool) and e >= lo for e in x)
+                     and len(set(x)) == len(x))
+        return [float(e) for e in v]
+
+
+def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> FlightManifest:
+    """Read and check the manifest; ``seeds`` caps every seed count (a smaller report). Raises
+    InputError listing every problem, each with the file and key."""
+    path = Path(path).resolve()
+    doc = load_manifest_document(path)
+    r = _Reader(path)
+    if not is_flight_manifest(doc):
+        r.errors.append(f"{path}: kind: expected \"{KIND}\" (a flight report manifest), got {doc.get('kind')!r}")
+    schemes = r.get(doc, "schemes", "", list, [], expected="a non-empty list of scheme names such as [\"nas\", \"cas\"]",
+                    check=lambda x: bool(x) and all(isinstance(s, str) and s for s in x) and len(set(x)) == len(x))
+    groups = {k: r.get(doc, k, "", str, k, expected="a metric group name of the scenarios") for k in GROUP_KEYS}
+    pos = lambda x: x > 0  # noqa: E731
+    sd, cs, sens = (r.get(doc, k, "", dict, {}, expected=f"a [{k}] table") for k in ("seeds", "cases", "sensitivity"))
+    m = FlightManifest(
+        path=path, title=r.get(doc, "title", "", str, "Flight test"), schemes=schemes,
+        seed_key=r.get(doc, "seed_key", "", str, "sensors.seed"), crash_flag=r.get(doc, "crash_flag", "", str, ""),
+        groups=groups, overshoot_band=float(r.get(doc, "overshoot_band", "", int | float, 2.0, check=lambda x: x >= 0)),
+        workers=r.get(doc, "workers", "", int, 2, check=pos), timeout=float(r.get(doc, "timeout", "", int | float, 120.0, check=pos)),
+        seed_scenario=r.get(sd, "scenario", "seeds", str, ""), first_seed=r.get(sd, "first", "seeds", int, 1),
+        seed_count=r.get(sd, "count", "seeds", int, 1, check=pos, expected="a whole number >= 1"),
+        case_scenarios=r.get(cs, "scenarios", "cases", list, [], required=False, expected="a list of scenario templates",
+                             check=lambda x: all(isinstance(s, str) for s in x)),
+        case_seeds=r.get(cs, "seeds", "cases", int, 0, required=bool(cs.get("scenarios")), check=pos, expected="a whole number >= 1"),
+        sens_scenario=r.get(sens, "scenario", "sensitivity", str, ""),
+        sens_seeds=r.get(sens, "seeds", "sensitivity", int, 1, check=pos, expected="a whole number >= 1"),
+        noise_key=r.get(sens, "noise_key", "sensitivity", str, ""), noise=r.numbers(sens, "noise", "sensitivity"),
+        lag_key=r.get(sens, "lag_key", "sensitivity", str, ""), lag=r.numbers(sens, "lag", "sensitivity"),
+        crash_flags=_crash_flags(r, doc), gazebo=_gazebo(r, doc), uncertain=_uncertain(r, doc),
+        paper=r.get(doc, "paper", "", dict, {}, required=False),
+        stop_time=r.get(doc, "stop_time", "", int | float, None, required=False, check=pos, expected="a number of seconds > 0"),
+    )
+    if seeds is not None:
+        if seeds < 1:
+            r.errors.append(f"--seeds: expected a whole number >= 1, got {seeds}")
+        else:
+            m.seed_count, m.case_seeds, m.sens_seeds = seeds, min(m.case_seeds, seeds), min(m.sens_seeds, seeds)
+    if m.sens_seeds > m.seed_count:
+        r.errors.append(f"{path}: sensitivity.seeds: {m.sens_seeds} is more than seeds.count = {m.seed_count} (it takes the first seeds of [seeds])")
+    _check_scenarios(r, m)
+    if r.errors:
+        raise InputError(r.errors[0] if len(r.errors) == 1 else f"{path}: invalid flight report manifest ({len(r.errors)} problems):\n"
+                         + "\n".join(f"  - {e}" for e in r.errors))
+    return m
+
+
+def _crash_flags(r: _Reader, doc: dict) -> dict[int, str]:
+    out = {}
+    for k, v in r.get(doc, "crash_flags", "", dict, {}).items():
+        if not (k.lstrip("-").isdigit() and isinstance(v, str)):
+            r.errors.append(f"{r.path}: crash_flags.{k}: expected <integer flag> = \"name\", got {k} = {v!r}")
+        else:
+            out[int(k)] = v
+    return out
+
+
+def _gazebo(r: _Reader, doc: dict) -> dict[str, tuple[float, float]]:
+    gz = r.get(doc, "gazebo", "", dict, {})
+    out = {}
+    for axis in "xyz":
+        v = r.get(gz, axis, "gazebo", list, [0.0, 1.0], expected="[lo, hi] in m with lo < hi",
+                  check=lambda x: len(x) == 2 and all(isinstance(e, int | float) and not isinstance(e, bool) for e in x) and x[0] < x[1])
+        out[axis] = (float(v[0]), float(v[1]))
+    return out
+
+
+def _uncertain(r: _Reader, doc: dict) -> list[Uncertain]:
+    out = []
+    for j, u in enumerate(r.get(doc, "uncertain", "", list, [], required=False, expected="[[uncertain]] tables",
+                                check=lambda x: all(isinstance(e, dict) for e in x))):
+        where = f"uncertain[{j}]"
+        key = r.get(u, "key", where, str, "", expected="'component.variable'", check=lambda x: x.count(".") >= 1)
+        swept = r.get(u, "swept", where, str, None, required=False, expected='"noise" or "lag"', check=lambda x: x in ("noise", "lag"))
+        out.append(Uncertain(key, r.get(u, "what", where, str, ""), swept))
+    return out
+
+
+def _check_scenarios(r: _Reader, m: FlightManifest) -> None:
+    templates = [("seeds.scenario", m.seed_scenario), ("sensitivity.scenario", m.sens_scenario)]
+    templates += [(f"cases.scenarios[{j}]", t) for j, t in enumerate(m.case_scenarios)]
+    for key, template in templates:
+        if not template:
+            continue
+        if "{scheme}" not in template:
+            r.errors.append(f"{r.path}: {key}: expected a file name with {{scheme}} (one scenario per scheme), got {template!r}")
+            continue
+        for scheme in m.schemes:
+            p = m.scenario(template, scheme)
+            if not p.is_file():
+                r.errors.append(f"{r.path}: {key}: scenario {p} (scheme '{scheme}') not found")

@@ -67,6 +67,9 @@ def is_flight_manifest(doc: dict) -> bool:
     return doc.get("kind") == KIND
 
 
+_KIND_WORDS = {str: "a string", int: "a whole number", dict: "a table", list: "a list", bool: "true or false"}
+
+
 class _Reader:
     """Typed getters that collect 'FILE: key: expected ...' problems and return a default."""
 
@@ -77,12 +80,12 @@ class _Reader:
         full = f"{where}.{key}" if where else key
         if key not in table:
             if required:
-                self.errors.append(f"{self.path}: {full}: missing; expected {expected or kind.__name__}")
+                self.errors.append(f"{self.path}: {full}: missing; expected {expected or _KIND_WORDS.get(kind, 'a number')}")
             return default
         v = table[key]
         ok = isinstance(v, kind) and not (isinstance(v, bool) and kind is not bool) and (check is None or check(v))
         if not ok:
-            self.errors.append(f"{self.path}: {full}: expected {expected or kind.__name__}, got {v!r}")
+            self.errors.append(f"{self.path}: {full}: expected {expected or _KIND_WORDS.get(kind, 'a number')}, got {v!r}")
             return default
         return v
 
@@ -105,12 +108,14 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
                     check=lambda x: bool(x) and all(isinstance(s, str) and s for s in x) and len(set(x)) == len(x))
     groups = {k: r.get(doc, k, "", str, k, expected="a metric group name of the scenarios") for k in GROUP_KEYS}
     pos = lambda x: x > 0  # noqa: E731
-    sd, cs, sens = (r.get(doc, k, "", dict, {}, expected=f"a [{k}] table") for k in ("seeds", "cases", "sensitivity"))
+    sd, sens = (r.get(doc, k, "", dict, {}, expected=f"a [{k}] table") for k in ("seeds", "sensitivity"))
+    cs = r.get(doc, "cases", "", dict, {}, required=False, expected="a [cases] table")
     m = FlightManifest(
         path=path, title=r.get(doc, "title", "", str, "Flight test"), schemes=schemes,
         seed_key=r.get(doc, "seed_key", "", str, "sensors.seed"), crash_flag=r.get(doc, "crash_flag", "", str, ""),
-        groups=groups, overshoot_band=float(r.get(doc, "overshoot_band", "", int | float, 2.0, check=lambda x: x >= 0)),
-        workers=r.get(doc, "workers", "", int, 2, check=pos), timeout=float(r.get(doc, "timeout", "", int | float, 120.0, check=pos)),
+        groups=groups, overshoot_band=float(r.get(doc, "overshoot_band", "", int | float, 2.0, required=False, check=lambda x: x >= 0)),
+        workers=r.get(doc, "workers", "", int, 2, required=False, check=pos),
+        timeout=float(r.get(doc, "timeout", "", int | float, 120.0, required=False, check=pos)),
         seed_scenario=r.get(sd, "scenario", "seeds", str, ""), first_seed=r.get(sd, "first", "seeds", int, 1),
         seed_count=r.get(sd, "count", "seeds", int, 1, check=pos, expected="a whole number >= 1"),
         case_scenarios=r.get(cs, "scenarios", "cases", list, [], required=False, expected="a list of scenario templates",

@@ -1,0 +1,110 @@
+"""`uavcosim report --setting flight` end to end at a tiny size: the checked-in flight manifest with
+3 seeds per scheme, one seed per sensitivity point and one other scenario, on the real flight
+scenarios. The report, its figures and its tables must exist, and its numbers must be the
+campaign rows' (which are what `uavcosim run ... --set sensors.seed=N` gives: checked too).
+"""
+import csv
+import json
+import math
+
+import pytest
+from _e2e import ROOT, uavcosim
+
+from uavcosim.campaign.table import flatten, read_journal
+from uavcosim.paper import flight_stats as st
+
+FLIGHT = ROOT / "scenarios" / "flight"
+FIGURES = ("fig12_rates.png", "fig13_angles.png", "fig14_positions.png", "fig15_path3d.png", "sensitivity.png")
+
+
+def tiny_manifest(tmp_path):
+    """The checked-in manifest, smaller; its scenarios named by absolute path (it moves to tmp_path)."""
+    text = (FLIGHT / "report.toml").read_text()
+    for old, new in (("count = 200", "count = 3"), ("seeds = 20", "seeds = 1"),
+                     ('scenarios = ["{scheme}_truestate.toml", "{scheme}_fault10.toml", "{scheme}_multifault.toml"]',
+                      'scenarios = ["{scheme}_truestate.toml"]'),
+                     ("noise = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0]", "noise = [0.0, 2.0]"), ("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, 0.02]"),
+                     ('"{scheme}_', f'"{FLIGHT}/{{scheme}}_')):
+        assert old in text, old  # the manifest changed: keep this test's reductions in step
+        text = text.replace(old, new)
+    path = tmp_path / "report.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def flight_report(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("flight_report")
+    proc = uavcosim("report", "--manifest", tiny_manifest(tmp), "--out", tmp / "out", timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return tmp / "out" / "flight"
+
+
+def seed_rows(out, scheme):
+    rows = sorted(read_journal(out / "runs" / "flight_seeds").values(), key=lambda r: r["run_id"])
+    return [r for r in rows if r["scenario"] == f"flight_{scheme}_nominal"]
+
+
+def section_rows(text, heading):
+    """The table rows (cells) of the section whose heading starts with ``heading``."""
+    part = text.split(f"\n{heading}", 1)[1].split("\n## ", 1)[0]
+    return [[c.strip() for c in line.strip().strip("|").split("|")] for line in part.splitlines()
+            if line.startswith("| ") and not line.startswith("| ---")]
+
+
+def test_report_tables_and_figures_exist_and_are_referenced(flight_report):
+    text = (flight_report / "report.md").read_text()
+    for heading in ("## Verdict", "## Table 6", "## Table 7", "## Outcomes", "## Sensitivity", "## Uncertain parameters", "## Figures 12-15"):
+        assert heading in text
+    for name in FIGURES:
+        assert (flight_report / "figures" / name).stat().st_size > 10_000, name
+        assert f"](figures/{name})" in text
+    assert (flight_report / "tables" / "flights.csv").is_file() and (flight_report / "tables" / "crashes.csv").is_file()
+    timing = json.loads((flight_report / "timing.json").read_text())
+    assert set(timing) >= {"campaign seeds", "campaign noise", "campaign lag", "total"}
+
+
+@pytest.mark.parametrize("scheme", ["nas", "cas"])
+def test_table_numbers_are_the_campaign_rows(flight_report, scheme):
+    rows = seed_rows(flight_report, scheme)
+    assert [r["sensors.seed"] for r in rows] == [1, 2, 3]
+    flew = st.flown(rows)
+    text = (flight_report / "report.md").read_text()
+    table6 = {cells[0]: cells for cells in section_rows(text, "## Table 6")}
+    col = table6["axis"].index(f"{scheme.upper()} true position")
+    for axis, key in (("x", "x"), ("y", "y"), ("z", "z"), ("average", "mean")):
+        assert table6[axis][col] == st.fmt_summary(st.summarize([r[f"position_fitness.{key}"] for r in flew]))
+        assert table6[axis][col + 1] == st.fmt_summary(st.summarize([r[f"position_fitness_estimate.{key}"] for r in flew]))
+    table7 = section_rows(text, "## Table 7")
+    rise90 = next(c for c in table7 if c[:2] == ["x", "rise to 90 %"])
+    assert rise90[col + 1] == st.fmt_summary(st.summarize([r["step_response.x.rise_90"] for r in flew]), 3)
+    outcome = {c[0]: c for c in section_rows(text, "## Outcomes")}[scheme.upper()]
+    assert outcome[1:3] == [str(len(rows)), str(len(flew))]
+
+
+@pytest.mark.parametrize("scheme", ["nas", "cas"])
+def test_replayed_flight_has_its_rows_metrics_and_the_replay_command_gives_them_too(flight_report, tmp_path, scheme):
+    replay = json.loads((flight_report / "runs" / f"replay_{scheme}" / "metrics.json").read_text())
+    seed = None
+    for r in seed_rows(flight_report, scheme):
+        if all(r.get(k) == v or (isinstance(v, float) and math.isnan(v)) for k, v in flatten(replay["metrics"]).items()):
+            seed = r["sensors.seed"]
+    assert seed is not None, "the replayed flight's metrics are no campaign row's"
+    assert f"{scheme.upper()}: seed {seed} (" in (flight_report / "report.md").read_text()
+    # the replay command the report prints, as a user runs it
+    proc = uavcosim("run", f"scenarios/flight/{scheme}_nominal.toml", "--set", f"sensors.seed={seed}", "--out", tmp_path / "run",
+                    "--quiet", "--no-plots")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    again = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert again["metrics"] == replay["metrics"]
+
+
+def test_crashes_csv_lists_every_flight_that_did_not_fly(flight_report):
+    with open(flight_report / "tables" / "crashes.csv") as f:
+        listed = {(r["campaign"], r["scenario"], r["seed"]) for r in csv.DictReader(f)}
+    expected = set()
+    for name in ("seeds", "cases", "noise", "lag"):
+        for r in read_journal(flight_report / "runs" / f"flight_{name}").values():
+            if r["status"] != "complete":
+                expected.add((name, r["scenario"], str(r["sensors.seed"])))
+    assert listed == expected

@@ -1,0 +1,49 @@
+"""The flight report's manifest (orchestrator/paper/flight_manifest.py): the checked-in one, and
+errors that name the file and key."""
+from pathlib import Path
+
+import pytest
+
+from uavcosim.errors import InputError
+from uavcosim.paper.flight import campaign_designs
+from uavcosim.paper.flight_manifest import load_flight_manifest
+
+ROOT = Path(__file__).resolve().parents[2]
+MANIFEST = ROOT / "scenarios" / "flight" / "report.toml"
+
+
+def test_the_checked_in_manifest_loads_and_designs_at_least_200_seeds_per_scheme():
+    m = load_flight_manifest(MANIFEST)
+    assert m.schemes == ["nas", "cas"] and m.seed_count >= 200 and m.seed_key == "sensors.seed"
+    assert m.noise == [0.0, 0.5, 1.0, 2.0, 3.0, 4.0] and max(m.lag) >= 0.04
+    designs = campaign_designs(m)
+    assert designs["seeds"] == (["{scheme}_nominal.toml"], {"sensors.seed": list(range(1, m.seed_count + 1))})
+    assert designs["noise"][1]["sensors.noise_scale"] == m.noise and len(designs["lag"][1]["sensors.seed"]) == m.sens_seeds
+    assert m.scenario(m.seed_scenario, "cas") == ROOT / "scenarios" / "flight" / "cas_nominal.toml"
+    assert m.paper["table6"]["nas"]["mean"] == 91.6827 and m.paper["table7"]["nas"]["y"]["peak_time"] == "none"
+    small = load_flight_manifest(MANIFEST, seeds=3)  # --seeds caps every count
+    assert (small.seed_count, small.sens_seeds, small.case_seeds) == (3, 3, 3)
+
+
+def test_the_paper_manifest_names_the_flight_setting():
+    import tomllib
+
+    doc = tomllib.loads((ROOT / "scenarios" / "paper" / "report.toml").read_text())
+    assert (ROOT / "scenarios" / "paper" / doc["settings"]["flight"]["manifest"]).resolve() == MANIFEST
+
+
+def test_bad_manifest_names_file_and_key(tmp_path):
+    p = tmp_path / "report.toml"
+    p.write_text(MANIFEST.read_text().replace("count = 200", "count = 0").replace('scenario = "{scheme}_nominal.toml"\nfirst',
+                 'scenario = "nominal.toml"\nfirst').replace("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, -0.01]"))
+    with pytest.raises(InputError) as e:
+        load_flight_manifest(p)
+    text = str(e.value)
+    assert f"{p}: seeds.count: expected a whole number >= 1, got 0" in text
+    assert f"{p}: seeds.scenario: expected a file name with {{scheme}}" in text
+    assert f"{p}: sensitivity.lag: expected a non-empty list of distinct numbers >= 0, got [0.0, -0.01]" in text
+    # the scenarios are relative to the manifest: here they do not exist
+    assert f"{p}: sensitivity.scenario: scenario {tmp_path / 'nas_nominal.toml'} (scheme 'nas') not found" in text
+    p.write_text('title = "x"\n')
+    with pytest.raises(InputError, match=r"kind: expected \"flight\""):
+        load_flight_manifest(p)

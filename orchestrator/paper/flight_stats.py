@@ -1,9 +1,10 @@
 """The flight report's statistics over campaign rows: pure functions, no files, no runs.
 
 A row is one flight (a campaign row: ``status``, ``message``, the swept keys, the flattened
-metrics). Its outcome is *flew* (complete), *crashed* (ended by the crash monitor, with the flag
-that stopped it) or *lost* (any other end: diverged, failed, timeout, a terminated run without a
-flag): the statistics of Tables 6-7 are over the flights that flew; the others are counted.
+metrics). Its outcome is *flew* (complete), *crashed* (``terminated``: in a flight scenario only
+the crash monitor ends a run; the flag that stopped it when the message or the final flag value
+names it) or *lost* (any other end: diverged, failed, timeout): the statistics of Tables 6-7 are
+over the flights that flew; the others are counted.
 """
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 FLAG_RE = re.compile(r"crash flag (-?\d+)")
+FLAG_NOT_NAMED = "flag not named (terminated)"  # neither the message nor the final value names it
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,7 @@ def outcome(row: dict, flag_column: str, flag_names: dict[int, str]) -> Outcome:
         flag = int(m.group(1)) if m else _flag_value(row.get(flag_column))
         if flag:
             return Outcome("crashed", flag, flag_names.get(flag, f"flag {flag}"))
+        return Outcome("crashed", None, FLAG_NOT_NAMED)
     return Outcome("lost", None, str(status))
 
 

@@ -20,7 +20,7 @@ FIGURES = ("fig12_rates.png", "fig13_angles.png", "fig14_positions.png", "fig15_
 def tiny_manifest(tmp_path):
     """The checked-in manifest, smaller; its scenarios named by absolute path (it moves to tmp_path)."""
     text = (FLIGHT / "report.toml").read_text()
-    for old, new in (("count = 200", "count = 3"), ("seeds = 20", "seeds = 1"),
+    for old, new in (("count = 200", "count = 3"), ("seeds = 10", "seeds = 1"), ("seeds = 12 ", "seeds = 1 "),
                      ('scenarios = ["{scheme}_truestate.toml", "{scheme}_fault10.toml", "{scheme}_multifault.toml"]',
                       'scenarios = ["{scheme}_truestate.toml"]'),
                      ("noise = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0]", "noise = [0.0, 2.0]"), ("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, 0.02]"),

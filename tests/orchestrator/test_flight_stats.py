@@ -27,7 +27,9 @@ def test_outcome_reads_the_flag_from_the_message_else_the_final_value():
     o = st.outcome({"status": "terminated", "message": "ended", col: 1.0}, col, FLAGS)
     assert (o.kind, o.flag, o.why) == ("crashed", 1, "geofence")
     assert st.outcome({"status": "terminated", "message": "", col: 7.0}, col, FLAGS).why == "flag 7"
-    assert st.outcome({"status": "terminated", "message": "Stair ended", col: 0.0}, col, FLAGS).kind == "lost"
+    # ended by a component that names no flag (the flag's own step is never recorded): a crash all the same
+    assert st.outcome({"status": "terminated", "message": "safety ended", col: 0.0}, col, FLAGS) == \
+        st.Outcome("crashed", None, st.FLAG_NOT_NAMED)
     assert st.outcome({"status": "diverged", "message": "x = 1e7"}, col, FLAGS) == st.Outcome("lost", None, "diverged")
 
 

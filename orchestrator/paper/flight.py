@@ -43,6 +43,7 @@ class Replay:
     seed: int
     out_dir: Path
     status: str
+    t_end: float  # s, where the flight ended
     identical: bool  # the replay's metrics equal the campaign row's
     series: Series | None
 
@@ -134,7 +135,7 @@ def replay(m: FlightManifest, scheme: str, row: dict, out_dir: Path, *, builder=
     identical = all(_same(again.get(k), row.get(k)) for k in again)
     csv_path = out_dir / "results.csv"
     series = Series(csv_path) if csv_path.is_file() and csv_path.stat().st_size else None
-    return Replay(scheme, seed, out_dir, res.status, identical, series)
+    return Replay(scheme, seed, out_dir, res.status, res.t_end, identical, series)
 
 
 def _same(a, b) -> bool:
@@ -194,7 +195,8 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     data = FlightData(campaigns, phases={f"campaign {k}": c.wall_s for k, c in campaigns.items() if c.wall_s is not None})
     t1 = time.perf_counter()
     for scheme in m.schemes:
-        row = st.representative(rows_of(campaigns["seeds"], scheme), f"{m.groups['fitness']}.mean")
+        rows = rows_of(campaigns["seeds"], scheme)
+        row = st.representative(rows, f"{m.groups['fitness']}.mean") or st.longest(rows)
         if row is not None:
             data.replays[scheme] = replay(m, scheme, row, runs_dir / f"replay_{scheme}", builder=builder, fmu_dir=fmu_dir)
     t2 = time.perf_counter()

@@ -232,11 +232,16 @@ def _figures(m: FlightManifest, data: FlightData, figs: list) -> list[str]:
                   "of that scheme's flights. Each was run again with results.csv (`runs/replay_<scheme>/`) and its "
                   "metrics compared with its campaign row:", ""]
         for s, r in data.replays.items():
+            if r.status != "complete":
+                lines.append(f"- {s.upper()}: no flight flew to the end; the figures show the one that lasted longest, seed {r.seed} "
+                             f"({r.status} at t = {r.t_end:g} s); the replay's metrics "
+                             + ("equal its campaign row's exactly" if r.identical else "**differ from its campaign row's**") + ".")
+                continue
             lines.append(f"- {s.upper()}: seed {r.seed} ({r.status}); the replay's metrics "
                          + ("equal its campaign row's exactly" if r.identical else "**differ from its campaign row's**") + ".")
         lines.append("")
     else:
-        lines += ["No flight of any scheme flew to the end: Figs 12-15 are not drawn.", ""]
+        lines += ["No flight has a row to replay: Figs 12-15 are not drawn.", ""]
     for caption, path in figs:
         if path.stem != "sensitivity":
             lines += [f"**{caption}**", "", f"![{caption}](figures/{path.name})", ""]

@@ -174,3 +174,10 @@ def representative(rows: list[dict], name: str) -> dict | None:
         return None
     med = float(np.median([float(r[name]) for r in candidates]))
     return min(candidates, key=lambda r: abs(float(r[name]) - med))
+
+
+def longest(rows: list[dict]) -> dict | None:
+    """The flight that lasted longest (``simulated_time_s``; the first such), or None: what the
+    figures show when no flight flew to the end."""
+    timed = [r for r in rows if isinstance(r.get("simulated_time_s"), int | float)]
+    return max(timed, key=lambda r: r["simulated_time_s"]) if timed else None

@@ -71,3 +71,8 @@ def test_representative_is_the_flight_nearest_the_median():
     rows.append({"status": "terminated", "m": 5.0, "seed": 99})  # did not fly: never representative
     assert st.representative(rows, "m")["seed"] == 0  # median 5.0
     assert st.representative([{"status": "diverged", "m": 1.0}], "m") is None
+
+
+def test_longest_flight_when_none_flew():
+    rows = [{"status": "terminated", "simulated_time_s": t, "seed": i} for i, t in enumerate([3.8, 13.9, 13.9, 5.0])]
+    assert st.longest(rows)["seed"] == 1 and st.longest([]) is None

@@ -6,6 +6,7 @@ campaign rows' (which are what `uavcosim run ... --set sensors.seed=N` gives: ch
 import csv
 import json
 import math
+import re
 
 import pytest
 from _e2e import ROOT, uavcosim
@@ -85,12 +86,10 @@ def test_table_numbers_are_the_campaign_rows(flight_report, scheme):
 @pytest.mark.parametrize("scheme", ["nas", "cas"])
 def test_replayed_flight_has_its_rows_metrics_and_the_replay_command_gives_them_too(flight_report, tmp_path, scheme):
     replay = json.loads((flight_report / "runs" / f"replay_{scheme}" / "metrics.json").read_text())
-    seed = None
-    for r in seed_rows(flight_report, scheme):
-        if all(r.get(k) == v or (isinstance(v, float) and math.isnan(v)) for k, v in flatten(replay["metrics"]).items()):
-            seed = r["sensors.seed"]
-    assert seed is not None, "the replayed flight's metrics are no campaign row's"
-    assert f"{scheme.upper()}: seed {seed} (" in (flight_report / "report.md").read_text()
+    seed = int(re.search(rf"^- {scheme.upper()}: .*?seed (\d+) \(", (flight_report / "report.md").read_text(), re.M).group(1))
+    row = next(r for r in seed_rows(flight_report, scheme) if r["sensors.seed"] == seed)
+    for k, v in flatten(replay["metrics"]).items():
+        assert row.get(k) == v or (isinstance(v, float) and math.isnan(v) and math.isnan(row[k])), k
     # the replay command the report prints, as a user runs it
     proc = uavcosim("run", f"scenarios/flight/{scheme}_nominal.toml", "--set", f"sensors.seed={seed}", "--out", tmp_path / "run",
                     "--quiet", "--no-plots")

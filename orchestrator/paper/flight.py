@@ -125,17 +125,26 @@ def rows_of(c: CampaignRows, scheme: str, template: str | None = None) -> list[d
 
 
 # --------------------------------------------------------------------------- replays (Figs 12-15)
-def replay(m: FlightManifest, scheme: str, row: dict, out_dir: Path, *, builder=None, fmu_dir=None) -> Replay:
-    """Run the row's flight again with results.csv (for the figures) and check its metrics equal the row's."""
+def replay(m: FlightManifest, scheme: str, row: dict, out_dir: Path, *, reuse: bool = False, builder=None, fmu_dir=None) -> Replay:
+    """Run the row's flight again with results.csv (for the figures; with ``reuse``, take the run a
+    previous report left in ``out_dir`` if it is that seed's) and check its metrics equal the row's."""
     seed = int(row[m.seed_key])
-    overrides = {m.seed_key: seed} | ({"simulation.stop_time": m.stop_time} if m.stop_time is not None else {})
-    sc = api.load_scenario(m.scenario(m.seed_scenario, scheme), overrides=overrides)
-    res = api.run_scenario(sc, out_dir, plots=False, builder=builder, fmu_dir=fmu_dir)
-    again = table.flatten(res.metrics.get("metrics") or {})
+    previous, marker = out_dir / "metrics.json", out_dir / "replay.json"  # marker: which seed the run folder holds
+    if (reuse and previous.is_file() and (out_dir / "results.csv").is_file() and marker.is_file()
+            and json.loads(marker.read_text()).get("seed") == seed):
+        metrics = json.loads(previous.read_text())
+        status, t_end = metrics.get("status", ""), float(metrics.get("simulated_time_s") or 0.0)
+    else:
+        overrides = {m.seed_key: seed} | ({"simulation.stop_time": m.stop_time} if m.stop_time is not None else {})
+        sc = api.load_scenario(m.scenario(m.seed_scenario, scheme), overrides=overrides)
+        res = api.run_scenario(sc, out_dir, plots=False, builder=builder, fmu_dir=fmu_dir)
+        metrics, status, t_end = res.metrics, res.status, res.t_end
+        marker.write_text(json.dumps({"seed": seed, "scenario": str(sc.path)}) + "\n", encoding="utf-8")
+    again = table.flatten(metrics.get("metrics") or {})
     identical = all(_same(again.get(k), row.get(k)) for k in again)
     csv_path = out_dir / "results.csv"
     series = Series(csv_path) if csv_path.is_file() and csv_path.stat().st_size else None
-    return Replay(scheme, seed, out_dir, res.status, res.t_end, identical, series)
+    return Replay(scheme, seed, out_dir, status, t_end, identical, series)
 
 
 def _same(a, b) -> bool:
@@ -198,7 +207,7 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
         rows = rows_of(campaigns["seeds"], scheme)
         row = st.representative(rows, f"{m.groups['fitness']}.mean") or st.longest(rows)
         if row is not None:
-            data.replays[scheme] = replay(m, scheme, row, runs_dir / f"replay_{scheme}", builder=builder, fmu_dir=fmu_dir)
+            data.replays[scheme] = replay(m, scheme, row, runs_dir / f"replay_{scheme}", reuse=reuse, builder=builder, fmu_dir=fmu_dir)
     t2 = time.perf_counter()
     data.phases["replays (Figs 12-15)"] = t2 - t1
     figs = make_figures(m, data, out_dir / "figures")

@@ -1,7 +1,8 @@
-"""`uavcosim report --setting flight` end to end at a tiny size: the checked-in flight manifest with
-3 seeds per scheme, one seed per sensitivity point and one other scenario, on the real flight
-scenarios. The report, its figures and its tables must exist, and its numbers must be the
-campaign rows' (which are what `uavcosim run ... --set sensors.seed=N` gives: checked too).
+"""`uavcosim report --setting flight --seeds 1` end to end: the checked-in flight manifest with one
+seed per scheme, per sensitivity point and per other scenario, on the real flight scenarios (28
+flights). The report, its figures and its tables must exist, and its numbers must be the campaign
+rows' (which are what `uavcosim run ... --set sensors.seed=N` gives: checked too); `--reuse`
+renders the same tables again without running.
 """
 import csv
 import json
@@ -9,36 +10,21 @@ import math
 import re
 
 import pytest
-from _e2e import ROOT, uavcosim
+from _e2e import uavcosim
 
 from uavcosim.campaign.table import flatten, read_journal
 from uavcosim.paper import flight_stats as st
 
-FLIGHT = ROOT / "scenarios" / "flight"
 FIGURES = ("fig12_rates.png", "fig13_angles.png", "fig14_positions.png", "fig15_path3d.png", "sensitivity.png")
-
-
-def tiny_manifest(tmp_path):
-    """The checked-in manifest, smaller; its scenarios named by absolute path (it moves to tmp_path)."""
-    text = (FLIGHT / "report.toml").read_text()
-    for old, new in (("count = 200", "count = 3"), ("seeds = 10", "seeds = 1"), ("seeds = 12 ", "seeds = 1 "),
-                     ('scenarios = ["{scheme}_truestate.toml", "{scheme}_fault10.toml", "{scheme}_multifault.toml"]',
-                      'scenarios = ["{scheme}_truestate.toml"]'),
-                     ("noise = [0.0, 0.5, 1.0, 2.0, 3.0, 4.0]", "noise = [0.0, 2.0]"), ("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, 0.02]"),
-                     ('"{scheme}_', f'"{FLIGHT}/{{scheme}}_')):
-        assert old in text, old  # the manifest changed: keep this test's reductions in step
-        text = text.replace(old, new)
-    path = tmp_path / "report.toml"
-    path.write_text(text)
-    return path
 
 
 @pytest.fixture(scope="module")
 def flight_report(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("flight_report")
-    proc = uavcosim("report", "--manifest", tiny_manifest(tmp), "--out", tmp / "out", timeout=900)
+    """The documented command at its smallest: one seed per scheme, per sweep point and per other scenario."""
+    out = tmp_path_factory.mktemp("flight_report")
+    proc = uavcosim("report", "--setting", "flight", "--seeds", "1", "--out", out, timeout=1200)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return tmp / "out" / "flight"
+    return out / "flight"
 
 
 def seed_rows(out, scheme):
@@ -68,7 +54,7 @@ def test_report_tables_and_figures_exist_and_are_referenced(flight_report):
 @pytest.mark.parametrize("scheme", ["nas", "cas"])
 def test_table_numbers_are_the_campaign_rows(flight_report, scheme):
     rows = seed_rows(flight_report, scheme)
-    assert [r["sensors.seed"] for r in rows] == [1, 2, 3]
+    assert [r["sensors.seed"] for r in rows] == [1]
     flew = st.flown(rows)
     text = (flight_report / "report.md").read_text()
     table6 = {cells[0]: cells for cells in section_rows(text, "## Table 6")}
@@ -107,3 +93,13 @@ def test_crashes_csv_lists_every_flight_that_did_not_fly(flight_report):
             if r["status"] != "complete":
                 expected.add((name, r["scenario"], str(r["sensors.seed"])))
     assert listed == expected
+
+
+def test_reuse_renders_the_same_tables_without_running(flight_report):
+    before = (flight_report / "report.md").read_text()
+    proc = uavcosim("report", "--setting", "flight", "--seeds", "1", "--out", flight_report.parent, "--reuse")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    after = (flight_report / "report.md").read_text()
+    assert "reused (--reuse)" in after
+    for heading in ("## Table 6", "## Table 7", "## Outcomes"):
+        assert section_rows(after, heading) == section_rows(before, heading)

@@ -22,6 +22,7 @@ from pathlib import Path
 from .. import api
 from ..campaign import table
 from ..errors import InputError
+from ..fmi.model_description import read_model_description
 from . import flight_stats as st
 from .flight_figures import TRACKING_FIGURES, figure_path3d, figure_sensitivity, figure_tracking
 from .flight_manifest import FlightManifest
@@ -62,8 +63,10 @@ def campaign_designs(m: FlightManifest) -> dict[str, tuple[list[str], dict[str, 
     out = {"seeds": ([m.seed_scenario], {m.seed_key: seeds})}
     if m.case_scenarios:
         out["cases"] = (m.case_scenarios, {m.seed_key: seeds[:m.case_seeds]})
-    out["noise"] = ([m.sens_scenario], {m.noise_key: m.noise, m.seed_key: seeds[:m.sens_seeds]})
-    out["lag"] = ([m.sens_scenario], {m.lag_key: m.lag, m.seed_key: seeds[:m.sens_seeds]})
+    for name, key, levels, base in (("noise", m.noise_key, m.noise, m.noise_baseline), ("lag", m.lag_key, m.lag, m.lag_baseline)):
+        run = [v for v in levels if v != base]  # the baseline's flights are the [seeds] campaign's first ones
+        if run:
+            out[name] = ([m.sens_scenario], {key: run, m.seed_key: seeds[:m.sens_seeds]})
     return out
 
 
@@ -175,16 +178,17 @@ def make_figures(m: FlightManifest, data: FlightData, fig_dir: Path) -> list[tup
 def sensitivity(m: FlightManifest, data: FlightData) -> dict:
     """{sweep: (x label, {scheme: [(level, Table 6 average Summary, % crashed or lost)]})}."""
     out = {}
-    for name, key, xlabel, scale in (("noise", m.noise_key, f"noise multiplier ({m.noise_key}) [1]", 1.0),
-                                     ("lag", m.lag_key, f"motor lag ({m.lag_key}) [ms]", 1000.0)):
-        c = data.campaigns[name]
-        levels = m.noise if name == "noise" else m.lag
+    seeds = set(m.seeds(m.sens_seeds))
+    for name, key, xlabel, scale, levels, base in (
+            ("noise", m.noise_key, f"noise multiplier ({m.noise_key}) [1]", 1.0, m.noise, m.noise_baseline),
+            ("lag", m.lag_key, f"motor lag ({m.lag_key}) [ms]", 1000.0, m.lag, m.lag_baseline)):
         by = {}
         for scheme in m.schemes:
-            rows = rows_of(c, scheme)
+            rows = rows_of(data.campaigns[name], scheme) if name in data.campaigns else []
+            baseline = [r for r in rows_of(data.campaigns["seeds"], scheme) if r.get(m.seed_key) in seeds]
             pts = []
             for level in levels:
-                at = [r for r in rows if r.get(key) == level]
+                at = baseline if level == base else [r for r in rows if r.get(key) == level]
                 oc = st.outcomes(at, m.crash_flag, m.crash_flags)
                 pts.append((level * scale, st.summarize(st.column(st.flown(at), f"{m.groups['fitness']}.mean")), oc.not_flown_share))
             by[scheme] = pts
@@ -200,6 +204,8 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
 
     runs_dir = out_dir / "runs"
     t0 = time.perf_counter()
+    api.ensure_components(api.load_scenario(m.scenario(m.seed_scenario, m.schemes[0])), fmu_dir, builder)
+    check_baselines(m, fmu_dir)  # before any flight: a wrong baseline would make the sweeps' points wrong
     campaigns = run_campaigns(m, runs_dir, reuse=reuse, builder=builder, fmu_dir=fmu_dir, log=log, show_progress=show_progress)
     data = FlightData(campaigns, phases={f"campaign {k}": c.wall_s for k, c in campaigns.items() if c.wall_s is not None})
     t1 = time.perf_counter()
@@ -218,6 +224,41 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     (out_dir / "timing.json").write_text(json.dumps(data.phases, indent=2) + "\n", encoding="utf-8")
     log(f"flight: report {path} ({data.phases['total']:.0f} s)")
     return path
+
+
+def parameter_value(m: FlightManifest, key: str, fmu_dir=None) -> tuple[object, str]:
+    """(value, where from) of ``comp.var`` in the [seeds] scenario of the first scheme: as the
+    scenario sets it ("scenario"), else the FMU's start value ("FMU default"); (None, why) if neither."""
+    sc = api.load_scenario(m.scenario(m.seed_scenario, m.schemes[0]))
+    comp, _, var = key.partition(".")
+    spec = sc.components.get(comp)
+    if spec is None:
+        return None, f"no component '{comp}'"
+    values = spec.start_values()
+    if var in values:
+        return values[var], "scenario"
+    name = spec.variables.get(var, var)
+    try:
+        md = read_model_description(spec.resolve_fmu(fmu_dir))
+    except InputError as exc:  # the report still says what it could not read
+        return None, f"FMU not readable: {exc}"
+    v = next((v for v in md.modelVariables if v.name == name), None)
+    return (None, f"no variable '{name}' in {spec.fmu}") if v is None else (v.start, "FMU default")
+
+
+def check_baselines(m: FlightManifest, fmu_dir=None) -> None:
+    """A sweep's baseline level is not run again only if the [seeds] flights really fly it."""
+    for name, key, base in (("noise", m.noise_key, m.noise_baseline), ("lag", m.lag_key, m.lag_baseline)):
+        if base is None:
+            continue
+        value, where = parameter_value(m, key, fmu_dir)
+        try:
+            same = float(value) == base
+        except (TypeError, ValueError):
+            same = False
+        if not same:
+            raise InputError(f"{m.path}: sensitivity.{name}_baseline = {base:g}, but the [seeds] flights fly {key} = {value} ({where}); "
+                             f"set it to that value, or remove it to run every level")
 
 
 def write_tables(m: FlightManifest, data: FlightData, folder: Path) -> None:

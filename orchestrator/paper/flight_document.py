@@ -5,10 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .. import api
-from ..fmi.model_description import read_model_description
 from . import flight_stats as st
-from .flight import FlightData, replay_command, rows_of, sensitivity
+from .flight import FlightData, parameter_value, replay_command, rows_of, sensitivity
 from .flight_manifest import FlightManifest
 
 AXES = ("x", "y", "z")
@@ -284,22 +282,5 @@ def _uncertain(m: FlightManifest, data: FlightData) -> list[str]:
 
 
 def _value_used(m: FlightManifest, key: str) -> str:
-    """The value of ``comp.var`` in the Table 6-7 scenario of the first scheme: as the scenario
-    sets it, else the FMU's start value."""
-    sc = api.load_scenario(m.scenario(m.seed_scenario, m.schemes[0]))
-    comp, _, var = key.partition(".")
-    spec = sc.components.get(comp)
-    if spec is None:
-        return f"(no component '{comp}')"
-    values = spec.start_values()
-    if var in values:
-        return f"{values[var]!r} (scenario)"
-    name = spec.variables.get(var, var)
-    try:
-        md = read_model_description(spec.resolve_fmu())
-    except Exception as exc:  # the report still says what it could not read
-        return f"(FMU not readable: {exc})"
-    for v in md.modelVariables:
-        if v.name == name:
-            return f"{v.start} (FMU default)"
-    return f"(no variable '{name}' in {spec.fmu})"
+    value, where = parameter_value(m, key)
+    return f"({where})" if value is None else f"{value!r} ({where})"

@@ -44,6 +44,8 @@ class FlightManifest:
     noise: list[float]
     lag_key: str
     lag: list[float]
+    noise_baseline: float | None  # the level the [seeds] flights fly: its points are theirs, not run again
+    lag_baseline: float | None
     crash_flags: dict[int, str]
     gazebo: dict[str, tuple[float, float]]
     uncertain: list[Uncertain]
@@ -125,6 +127,7 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
         sens_seeds=r.get(sens, "seeds", "sensitivity", int, 1, check=pos, expected="a whole number >= 1"),
         noise_key=r.get(sens, "noise_key", "sensitivity", str, ""), noise=r.numbers(sens, "noise", "sensitivity"),
         lag_key=r.get(sens, "lag_key", "sensitivity", str, ""), lag=r.numbers(sens, "lag", "sensitivity"),
+        noise_baseline=_baseline(r, sens, "noise"), lag_baseline=_baseline(r, sens, "lag"),
         crash_flags=_crash_flags(r, doc), gazebo=_gazebo(r, doc), uncertain=_uncertain(r, doc),
         paper=r.get(doc, "paper", "", dict, {}, required=False),
         stop_time=r.get(doc, "stop_time", "", int | float, None, required=False, check=pos, expected="a number of seconds > 0"),
@@ -134,6 +137,9 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
             r.errors.append(f"--seeds: expected a whole number >= 1, got {seeds}")
         else:
             m.seed_count, m.case_seeds, m.sens_seeds = seeds, min(m.case_seeds, seeds), min(m.sens_seeds, seeds)
+    if m.sens_scenario != m.seed_scenario and (m.noise_baseline is not None or m.lag_baseline is not None):
+        r.errors.append(f"{path}: sensitivity: a *_baseline takes its points from the [seeds] flights, so sensitivity.scenario "
+                        f"must be seeds.scenario ({m.seed_scenario!r}), got {m.sens_scenario!r}")
     if m.sens_seeds > m.seed_count:
         r.errors.append(f"{path}: sensitivity.seeds: {m.sens_seeds} is more than seeds.count = {m.seed_count} (it takes the first seeds of [seeds])")
     _check_scenarios(r, m)
@@ -141,6 +147,13 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
         raise InputError(r.errors[0] if len(r.errors) == 1 else f"{path}: invalid flight report manifest ({len(r.errors)} problems):\n"
                          + "\n".join(f"  - {e}" for e in r.errors))
     return m
+
+
+def _baseline(r: _Reader, sens: dict, name: str) -> float | None:
+    v = r.get(sens, f"{name}_baseline", "sensitivity", int | float, None, required=False,
+              expected=f"one of sensitivity.{name}'s levels (the one the [seeds] flights fly)",
+              check=lambda x: x in (sens.get(name) or []))
+    return None if v is None else float(v)
 
 
 def _crash_flags(r: _Reader, doc: dict) -> dict[int, str]:

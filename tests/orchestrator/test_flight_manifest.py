@@ -18,7 +18,10 @@ def test_the_checked_in_manifest_loads_and_designs_at_least_200_seeds_per_scheme
     assert m.noise == [0.0, 0.5, 1.0, 2.0, 3.0, 4.0] and max(m.lag) >= 0.04
     designs = campaign_designs(m)
     assert designs["seeds"] == (["{scheme}_nominal.toml"], {"sensors.seed": list(range(1, m.seed_count + 1))})
-    assert designs["noise"][1]["sensors.noise_scale"] == m.noise and len(designs["lag"][1]["sensors.seed"]) == m.sens_seeds
+    # the baselines (noise 1, lag 0) are what the [seeds] flights fly: not run again
+    assert m.noise_baseline == 1.0 and m.lag_baseline == 0.0
+    assert designs["noise"][1]["sensors.noise_scale"] == [0.0, 0.5, 2.0, 3.0, 4.0] and 0.0 not in designs["lag"][1]["mixer.motor_tau"]
+    assert len(designs["lag"][1]["sensors.seed"]) == m.sens_seeds
     assert m.scenario(m.seed_scenario, "cas") == ROOT / "scenarios" / "flight" / "cas_nominal.toml"
     assert m.paper["table6"]["nas"]["mean"] == 91.6827 and m.paper["table7"]["nas"]["y"]["peak_time"] == "none"
     small = load_flight_manifest(MANIFEST, seeds=3)  # --seeds caps every count
@@ -35,13 +38,15 @@ def test_the_paper_manifest_names_the_flight_setting():
 def test_bad_manifest_names_file_and_key(tmp_path):
     p = tmp_path / "report.toml"
     p.write_text(MANIFEST.read_text().replace("count = 200", "count = 0").replace('scenario = "{scheme}_nominal.toml"\nfirst',
-                 'scenario = "nominal.toml"\nfirst').replace("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, -0.01]"))
+                 'scenario = "nominal.toml"\nfirst').replace("lag = [0.0, 0.01, 0.02, 0.04]", "lag = [0.0, -0.01]")
+                 .replace("noise_baseline = 1.0", "noise_baseline = 1.5"))
     with pytest.raises(InputError) as e:
         load_flight_manifest(p)
     text = str(e.value)
     assert f"{p}: seeds.count: expected a whole number >= 1, got 0" in text
     assert f"{p}: seeds.scenario: expected a file name with {{scheme}}" in text
     assert f"{p}: sensitivity.lag: expected a non-empty list of distinct numbers >= 0, got [0.0, -0.01]" in text
+    assert f"{p}: sensitivity.noise_baseline: expected one of sensitivity.noise's levels" in text
     # the scenarios are relative to the manifest: here they do not exist
     assert f"{p}: sensitivity.scenario: scenario {tmp_path / 'nas_nominal.toml'} (scheme 'nas') not found" in text
     p.write_text('title = "x"\n')

@@ -52,3 +52,14 @@ def test_bad_manifest_names_file_and_key(tmp_path):
     p.write_text('title = "x"\n')
     with pytest.raises(InputError, match=r"kind: expected \"flight\""):
         load_flight_manifest(p)
+
+
+def test_report_names_an_unknown_setting_and_a_bad_seed_count(capsys, monkeypatch):
+    from uavcosim.cli import main
+
+    monkeypatch.chdir(ROOT)
+    assert main(["report", "--setting", "flihgt"]) == 2
+    err = capsys.readouterr().err
+    assert "scenarios/paper/report.toml: --setting flihgt: no such setting; settings: sampled, continuous" in err and "flight" in err
+    assert main(["report", "--setting", "flight", "--seeds", "0"]) == 2
+    assert "--seeds: expected a whole number >= 1, got 0" in capsys.readouterr().err

@@ -7,7 +7,8 @@ every campaign, the replays, figures and the report), into a temporary folder (o
 prints its wall time, the phases the report measured itself (OUT/flight/timing.json: each
 campaign, the replays, figures and tables), the flights per second of each campaign, and the
 machine's load average before and after (a shared 2-core VM: the load of other jobs changes the
-figure, so it is printed beside it). The target (issue 17): under 15 minutes on this machine.
+figure, so it is printed beside it), and the CPU time of the command and its sandboxes, which the
+load does not change: CPU / cores is the least wall time two otherwise idle cores could give. The target (issue 17): under 15 minutes on this machine.
 --seeds N caps the seeds (a smaller report, to try the benchmark quickly).
 """
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -45,10 +47,14 @@ def _bench(args: argparse.Namespace, out: Path) -> int:
     if args.seeds:
         cmd += ["--seeds", str(args.seeds)]
     load0 = os.getloadavg()
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     load1 = os.getloadavg()
+    # the command and every process it waited for (the campaign sandboxes, the build): its CPU time
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     if proc.returncode != 0:
         print(proc.stderr[-4000:], file=sys.stderr)
         print(f"uavcosim report --setting flight failed (exit {proc.returncode})", file=sys.stderr)
@@ -58,6 +64,9 @@ def _bench(args: argparse.Namespace, out: Path) -> int:
     print(f"uavcosim report --setting flight{' --seeds ' + str(args.seeds) if args.seeds else ''}: "
           f"{wall:.1f} s wall ({wall / 60:.1f} min; target < {TARGET_S / 60:.0f} min: {'met' if wall < TARGET_S else 'NOT met'})")
     print(f"  cores {os.cpu_count()}, load average before {load0[0]:.1f} / after {load1[0]:.1f} (1 min)")
+    flights = sum(counts.values()) + 2  # + the replayed flights
+    print(f"  CPU time {cpu:.0f} s (the command and its sandboxes; {cpu / flights:.2f} s per flight over {flights} flights): "
+          f"on {os.cpu_count()} otherwise idle cores at least {cpu / (os.cpu_count() or 1) / 60:.1f} min")
     for phase, seconds in phases.items():
         name = phase.removeprefix("campaign ")
         rate = f", {counts[name] / seconds:.2f} flights/s ({counts[name]} flights)" if name in counts and seconds > 0 else ""

@@ -53,6 +53,7 @@ class Replay:
 class FlightData:
     campaigns: dict[str, CampaignRows]
     replays: dict[str, Replay] = field(default_factory=dict)
+    crash_lines: dict[str, tuple[int, str]] = field(default_factory=dict)  # scheme -> (seed, the crash monitor's log line)
     phases: dict[str, float] = field(default_factory=dict)  # phase -> wall time (s)
 
 
@@ -150,6 +151,24 @@ def replay(m: FlightManifest, scheme: str, row: dict, out_dir: Path, *, reuse: b
     return Replay(scheme, seed, out_dir, status, t_end, identical, series)
 
 
+def name_unnamed_flags(m: FlightManifest, seeds: CampaignRows, runs_dir: Path, *, builder=None, fmu_dir=None) -> dict[str, tuple[int, str]]:
+    """When a scheme's crashes name no flag (a run's message need not quote the FMU's log), run its
+    first such flight again and take the crash monitor's line from that run's warnings."""
+    out = {}
+    for scheme in m.schemes:
+        row = next((r for r in rows_of(seeds, scheme) if st.outcome(r, m.crash_flag, m.crash_flags).why == st.FLAG_NOT_NAMED), None)
+        if row is None:
+            continue
+        seed = int(row[m.seed_key])
+        overrides = {m.seed_key: seed} | ({"simulation.stop_time": m.stop_time} if m.stop_time is not None else {})
+        sc = api.load_scenario(m.scenario(m.seed_scenario, scheme), overrides=overrides)
+        res = api.run_scenario(sc, runs_dir / f"crash_{scheme}", plots=False, builder=builder, fmu_dir=fmu_dir, results_csv=False)
+        line = next((w for w in reversed(res.metrics.get("warnings") or []) if st.FLAG_RE.search(w)), None)
+        if line is not None:
+            out[scheme] = (seed, line[line.index("crash flag"):] if "crash flag" in line else line)
+    return out
+
+
 def _same(a, b) -> bool:
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
@@ -214,8 +233,9 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
         row = st.representative(rows, f"{m.groups['fitness']}.mean") or st.longest(rows)
         if row is not None:
             data.replays[scheme] = replay(m, scheme, row, runs_dir / f"replay_{scheme}", reuse=reuse, builder=builder, fmu_dir=fmu_dir)
+    data.crash_lines = name_unnamed_flags(m, campaigns["seeds"], runs_dir, builder=builder, fmu_dir=fmu_dir)
     t2 = time.perf_counter()
-    data.phases["replays (Figs 12-15)"] = t2 - t1
+    data.phases["replays (Figs 12-15, crash flags)"] = t2 - t1
     figs = make_figures(m, data, out_dir / "figures")
     write_tables(m, data, out_dir / "tables")
     data.phases["figures and tables"] = time.perf_counter() - t2

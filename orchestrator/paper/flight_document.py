@@ -102,7 +102,7 @@ def _runs(m: FlightManifest, data: FlightData) -> list[str]:
         lines.append(f"| campaign `{name}` (`runs/{c.file.name}`) | {len(c.rows)} | "
                      + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + " | "
                      + ("reused (--reuse)" if c.wall_s is None else f"{c.wall_s:.1f}") + " |")
-    for phase in ("replays (Figs 12-15)", "figures and tables", "total"):
+    for phase in ("replays (Figs 12-15, crash flags)", "figures and tables", "total"):
         if phase in data.phases:
             lines.append(f"| {phase} | | | {data.phases[phase]:.1f} |")
     return lines + [""]
@@ -113,14 +113,21 @@ def _outcomes(m: FlightManifest, data: FlightData) -> list[str]:
     lines = ["## Outcomes: flights that crashed, and why", "",
              "A crash is a flight the crash monitor ended (status `terminated`, its message naming the flag); "
              "*lost* is any other early end (diverged, failed, timeout).", "",
-             "| scheme | flights | flew to the end | crashed | crashed by flag | lost |", "| --- | --- | --- | --- | --- | --- |"]
+             "| scheme | flights | flew to the end | crashed | crashed by flag | lost | crash time [s] |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for scheme in m.schemes:
-        oc = st.outcomes(rows_of(c, scheme), m.crash_flag, m.crash_flags)
+        rows = rows_of(c, scheme)
+        oc = st.outcomes(rows, m.crash_flag, m.crash_flags)
         share = "—" if oc.crash_share is None else f"{oc.crashed} ({oc.crash_share:.1f} %)"
+        ends = [st.end_time(r) for r in rows if st.outcome(r, m.crash_flag, m.crash_flags).kind == "crashed"]
         lines.append(f"| {scheme.upper()} | {oc.n} | {oc.flew} | {share} | "
                      + (", ".join(f"{k}: {v}" for k, v in oc.by_flag.items()) or "none") + " | "
-                     + (", ".join(f"{k}: {v}" for k, v in oc.by_status.items()) or "none") + " |")
+                     + (", ".join(f"{k}: {v}" for k, v in oc.by_status.items()) or "none") + f" | {st.fmt_summary(st.summarize(ends))} |")
     lines.append("")
+    for scheme, (seed, line) in data.crash_lines.items():
+        lines.append(f"- {scheme.upper()}: the runs' messages name no flag; seed {seed} run again names it: \"{line[:300]}\"")
+    if data.crash_lines:
+        lines.append("")
     for scheme in m.schemes:
         bad = [r for r in rows_of(c, scheme) if st.outcome(r, m.crash_flag, m.crash_flags).kind != "flew"]
         if not bad:

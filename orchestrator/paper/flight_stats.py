@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 FLAG_RE = re.compile(r"crash flag (-?\d+)")
+END_RE = re.compile(r"at t = ([-+0-9.eE]+) s")
 FLAG_NOT_NAMED = "flag not named (terminated)"  # neither the message nor the final value names it
 
 
@@ -181,3 +182,12 @@ def longest(rows: list[dict]) -> dict | None:
     figures show when no flight flew to the end."""
     timed = [r for r in rows if isinstance(r.get("simulated_time_s"), int | float)]
     return max(timed, key=lambda r: r["simulated_time_s"]) if timed else None
+
+
+def end_time(row: dict) -> float | None:
+    """When a flight that did not fly to the end stopped (s): its last simulated time."""
+    t = row.get("simulated_time_s")
+    if isinstance(t, int | float):
+        return float(t)
+    m = END_RE.search(row.get("message") or "")
+    return float(m.group(1)) if m else None

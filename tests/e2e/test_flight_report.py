@@ -48,7 +48,7 @@ def test_report_tables_and_figures_exist_and_are_referenced(flight_report):
         assert f"](figures/{name})" in text
     assert (flight_report / "tables" / "flights.csv").is_file() and (flight_report / "tables" / "crashes.csv").is_file()
     timing = json.loads((flight_report / "timing.json").read_text())
-    assert set(timing) >= {"campaign seeds", "campaign noise", "campaign lag", "total"}
+    assert set(timing) >= {"campaign seeds", "campaign noise", "campaign lag", "replays (Figs 12-15, crash flags)", "total"}
 
 
 @pytest.mark.parametrize("scheme", ["nas", "cas"])

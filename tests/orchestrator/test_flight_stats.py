@@ -76,3 +76,9 @@ def test_representative_is_the_flight_nearest_the_median():
 def test_longest_flight_when_none_flew():
     rows = [{"status": "terminated", "simulated_time_s": t, "seed": i} for i, t in enumerate([3.8, 13.9, 13.9, 5.0])]
     assert st.longest(rows)["seed"] == 1 and st.longest([]) is None
+
+
+def test_end_time_of_a_flight_that_stopped():
+    assert st.end_time({"simulated_time_s": 3.84, "message": "at t = 9 s"}) == 3.84
+    assert st.end_time({"message": "component 'safety' ended the simulation at t = 13.86 s (fmi2DoStep: ...)"}) == 13.86
+    assert st.end_time({"message": "no time"}) is None

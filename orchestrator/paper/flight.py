@@ -34,7 +34,8 @@ class CampaignRows:
     name: str
     file: Path
     rows: list[dict]
-    wall_s: float | None  # None: reused from an earlier report (--reuse)
+    wall_s: float | None  # when it ran (with --reuse: as the earlier report measured it, if it did)
+    reused: bool = False
     scheme_of: dict[str, tuple[str, str]]  # scenario name -> (scheme, scenario template)
 
 
@@ -101,6 +102,8 @@ def run_campaigns(m: FlightManifest, runs_dir: Path, *, reuse: bool, builder=Non
     from ..campaign.engine import run_campaign
 
     out = {}
+    timing = runs_dir.parent / "timing.json"  # the earlier report's phases, for --reuse
+    earlier = json.loads(timing.read_text()) if reuse and timing.is_file() else {}
     for name, (templates, grid) in campaign_designs(m).items():
         pairs = [(scheme, t) for t in templates for scheme in m.schemes]
         scenarios = [m.scenario(t, scheme) for scheme, t in pairs]
@@ -119,7 +122,8 @@ def run_campaigns(m: FlightManifest, runs_dir: Path, *, reuse: bool, builder=Non
             log(f"flight: campaign {name}: {expected} flights ({len(scenarios)} scenarios x {expected // len(scenarios)} points)")
             rows = run_campaign(file, folder, workers=m.workers, fmu_dir=fmu_dir, show_progress=show_progress,
                                 make_plots=False, builder=builder).rows
-        out[name] = CampaignRows(name, file, rows, None if reuse else time.perf_counter() - t0, scheme_of)
+        out[name] = CampaignRows(name, file, rows, earlier.get(f"campaign {name}") if reuse else time.perf_counter() - t0,
+                                 scheme_of, reused=reuse)
     return out
 
 
@@ -226,7 +230,7 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     api.ensure_components(api.load_scenario(m.scenario(m.seed_scenario, m.schemes[0])), fmu_dir, builder)
     check_baselines(m, fmu_dir)  # before any flight: a wrong baseline would make the sweeps' points wrong
     campaigns = run_campaigns(m, runs_dir, reuse=reuse, builder=builder, fmu_dir=fmu_dir, log=log, show_progress=show_progress)
-    data = FlightData(campaigns, phases={f"campaign {k}": c.wall_s for k, c in campaigns.items() if c.wall_s is not None})
+    data = FlightData(campaigns, phases={f"campaign {k}": c.wall_s for k, c in campaigns.items() if c.wall_s is not None and not c.reused})
     t1 = time.perf_counter()
     for scheme in m.schemes:
         rows = rows_of(campaigns["seeds"], scheme)
@@ -241,7 +245,8 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     data.phases["figures and tables"] = time.perf_counter() - t2
     data.phases["total"] = time.perf_counter() - t0
     path = write_document(m, data, figs, out_dir, command=command, git_note=_git_note())
-    (out_dir / "timing.json").write_text(json.dumps(data.phases, indent=2) + "\n", encoding="utf-8")
+    if not reuse:  # timing.json describes the report that ran the campaigns (a --reuse rendering keeps it)
+        (out_dir / "timing.json").write_text(json.dumps(data.phases, indent=2) + "\n", encoding="utf-8")
     log(f"flight: report {path} ({data.phases['total']:.0f} s)")
     return path
 

@@ -101,10 +101,11 @@ def _runs(m: FlightManifest, data: FlightData) -> list[str]:
             counts[r["status"]] = counts.get(r["status"], 0) + 1
         lines.append(f"| campaign `{name}` (`runs/{c.file.name}`) | {len(c.rows)} | "
                      + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + " | "
-                     + ("reused (--reuse)" if c.wall_s is None else f"{c.wall_s:.1f}") + " |")
+                     + (f"{c.wall_s:.1f}" if c.wall_s is not None else "") + (" (reused: --reuse)" if c.reused else "") + " |")
     for phase in ("replays (Figs 12-15, crash flags)", "figures and tables", "total"):
         if phase in data.phases:
-            lines.append(f"| {phase} | | | {data.phases[phase]:.1f} |")
+            lines.append(f"| {phase}{' (this rendering)' if phase == 'total' and any(c.reused for c in data.campaigns.values()) else ''} | | | "
+                         f"{data.phases[phase]:.1f} |")
     return lines + [""]
 
 

@@ -100,6 +100,6 @@ def test_reuse_renders_the_same_tables_without_running(flight_report):
     proc = uavcosim("report", "--setting", "flight", "--seeds", "1", "--out", flight_report.parent, "--reuse")
     assert proc.returncode == 0, proc.stderr[-3000:]
     after = (flight_report / "report.md").read_text()
-    assert "reused (--reuse)" in after
+    assert "(reused: --reuse)" in after
     for heading in ("## Table 6", "## Table 7", "## Outcomes"):
         assert section_rows(after, heading) == section_rows(before, heading)

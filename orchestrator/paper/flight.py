@@ -35,8 +35,8 @@ class CampaignRows:
     file: Path
     rows: list[dict]
     wall_s: float | None  # when it ran (with --reuse: as the earlier report measured it, if it did)
-    reused: bool = False
     scheme_of: dict[str, tuple[str, str]]  # scenario name -> (scheme, scenario template)
+    reused: bool = False
 
 
 @dataclass

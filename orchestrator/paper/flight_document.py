@@ -259,7 +259,7 @@ def _sensitivity(m: FlightManifest, data: FlightData) -> list[str]:
     lines = ["## Sensitivity: noise level and motor lag", "",
              f"{m.sens_seeds} seeds per point ({m.seed_key} = {m.first_seed} ... {m.first_seed + m.sens_seeds - 1}), "
              f"both schemes: the Table 6 average fitness (true position; mean and 5-95 % band over the flights that flew) and "
-             "the share of flights that crashed.", "", "![sensitivity](figures/sensitivity.png)", "",
+             "the share of flights that crashed or were lost.", "", "![sensitivity](figures/sensitivity.png)", "",
              "| sweep | level | " + " | ".join(f"{s.upper()} fitness | {s.upper()} crashed or lost [%]" for s in m.schemes) + " |",
              "| --- | --- | " + " | ".join("--- | ---" for _ in m.schemes) + " |"]
     for xlabel, by in sens.values():
@@ -291,4 +291,4 @@ def _uncertain(m: FlightManifest, data: FlightData) -> list[str]:
 
 def _value_used(m: FlightManifest, key: str) -> str:
     value, where = parameter_value(m, key)
-    return f"({where})" if value is None else f"{value!r} ({where})"
+    return f"({where})" if value is None else f"{value if isinstance(value, str) else repr(value)} ({where})"

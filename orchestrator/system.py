@@ -18,11 +18,11 @@ from typing import Any
 from .errors import InputError
 from .fmi.binary import binary_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
-from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, connection_finding, declared_range
+from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
 from .fmi.types import kind as type_kind
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
-from .problems import Problem, errors_of, raise_if_errors, suggest
+from .problems import Problem, errors_of, file_of, raise_if_errors, suggest
 
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")  # FMI 2.0; FMI 3.0 types: fmi/types.py
 SETTABLE_CAUSALITIES = ("parameter", "input")
@@ -280,6 +280,7 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
     check.faults()
     check.times()
     check.references()
+    check.telemetry()
     if errors_of(problems):
         return None, problems
     return system, problems
@@ -389,9 +390,18 @@ class _Checker:
                     problems.append(Problem("error", f"{sc.where(*key)}: input '{c.dst}' (FMU variable '{vd.name}') is already driven by another connection; an input can have only one source"))
                 driven.add((c.dst.component, vd.name))
         for name, cm in comps.items():
+            given = {}  # the scenario's start values and parameters, by FMU variable name
+            for var, value in sc.components[name].start_values().items():
+                found = cm.lookup(var)
+                if found is not None:
+                    given[found.name] = value
             for v in cm.by_causality("input"):
                 if (name, v.name) not in driven:
-                    problems.append(Problem("warning", f"{sc.where('components', name)}: input '{v.role}' is not connected; it keeps its start value ({v.start if v.start is not None else 'FMU default'})"))
+                    if v.name in given:
+                        keeps = f"the start value the scenario sets ({given[v.name]!r})"
+                    else:
+                        keeps = f"the FMU's start value ({v.start if v.start is not None else 'none declared: the FMU default'})"
+                    problems.append(Problem("warning", f"{sc.where('components', name)}: input '{v.role}' is not connected; it keeps {keeps}"))
 
     def _type_finding(self, key: tuple, c, vs: Var, vd: Var) -> None:
         """Different types at the two ends (FMI 2.0 and FMI 3.0, or two FMI 3.0 types): allowed
@@ -433,25 +443,70 @@ class _Checker:
                         problems.append(Problem("error", f"{sc.where('faults', f.index, 'delay')}: the consumer '{cons.name}' samples every {cons.step:g} s; a delay of {delay:g} s is not a multiple of that"))
 
     def times(self) -> None:
-        """Times outside the run: legal, but probably not what was meant (warnings)."""
+        """Times against the run [t0, tf]. A time that makes a fault never act (a start or an
+        event after the stop time, an end before the start) or a metric or plot window without a
+        sample of the run is an error when the same file sets that bound of the run: the file
+        contradicts itself (a "fault" run that is a nominal one, a null metric). When the bound
+        comes from elsewhere (a scenario that extends it, ``--stop-time``/``--set``, a campaign)
+        the run is a shortened one on purpose: a warning, which the run also records in
+        metrics.json (``warnings``). So is every time the run only clips (a fault from before the
+        start or until after the stop, an event after the last macro step's start, a window
+        reaching beyond the run)."""
         sc, problems = self.sc, self.problems
         t0, tf = sc.start_time, sc.stop_time
+        run = f"the run [{t0:g}, {tf:g}] s"
+        stop_file, start_file = (file_of(sc.provenance, ("simulation", k), sc.path) for k in ("stop_time", "start_time"))
+
+        def never(key: tuple, bound_file: Path, what: str) -> None:
+            own = file_of(sc.provenance, key, sc.path) == bound_file
+            where = sc.where(*key)
+            if own:
+                problems.append(Problem("error", f"{where}: {what} in {run}"))
+            else:
+                problems.append(Problem("warning", f"{where}: {what} in {run} ({bound_file.name if bound_file.suffix else bound_file} "
+                                                   "sets that bound: a shortened run)"))
+
+        # a fault acts at the first communication point t_k >= t at which its consumer takes its
+        # inputs: none after the last macro step's t_{N-1} (t_N = stop_time starts no step)
+        tol = 1e-9 * sc.step
+        last = t0 + (sc.n_steps - 1) * sc.step
         for f in sc.faults:
-            times = [("start", f.start), ("end", f.end)] + [(f"events[{j}].t", e.time) for j, e in enumerate(f.events)]
-            for key, t in times:
-                if t is not None and not (t0 <= t <= tf):
-                    problems.append(Problem("warning", f"{sc.where('faults', f.index, *key.split('.'))}: t = {t:g} s is outside the run [{t0:g}, {tf:g}] s"))
-        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking)):
-            for j, g in enumerate(group):
-                wins = [g.window] if kind == "fitness" else (g.windows or [])
-                for w in wins:
-                    if w is not None and (w[0] < t0 - 1e-12 or w[1] > tf + 1e-12):
-                        problems.append(Problem("warning", f"{sc.where('metrics', kind, j)}: window [{w[0]:g}, {w[1]:g}] s is not inside the run [{t0:g}, {tf:g}] s"))
+            for key, t in [(("start",), f.start)] + [(("events", j, "t"), e.time) for j, e in enumerate(f.events)]:
+                key = ("faults", f.index) + key
+                if t is None:
+                    continue
+                if t > tf + tol:
+                    never(key, stop_file, f"t = {t:g} s is after the stop time: the fault would never act")
+                elif t > last + tol:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s takes effect at no step: the last "
+                                                       f"macro step of {run} starts at t = {last:.6g} s"))
+                elif t < t0 - tol:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s is before {run}: it takes effect at its start"))
+            if f.end is not None and f.end < t0 - tol:
+                never(("faults", f.index, "end"), start_file, f"t = {f.end:g} s is before the start time: the fault would never act")
+            elif f.end is not None and f.end > tf + tol:
+                problems.append(Problem("warning", f"{sc.where('faults', f.index, 'end')}: t = {f.end:g} s is after {run}: "
+                                                   "the fault acts until its end"))
+        windows = [(("metrics", kind, j), w) for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking))
+                   for j, g in enumerate(group) for w in ([g.window] if kind == "fitness" else (g.windows or []))]
+        windows += [(("plots", j, "window"), p.window) for j, p in enumerate(sc.plots)]
+        for key, w in windows:
+            if w is None:
+                continue
+            if w[0] > tf + 1e-12:
+                never(key, stop_file, f"window [{w[0]:g}, {w[1]:g}] s has no sample (after the stop time)")
+            elif w[1] < t0 - 1e-12:
+                never(key, start_file, f"window [{w[0]:g}, {w[1]:g}] s has no sample (before the start time)")
+            elif w[0] < t0 - 1e-12 or w[1] > tf + 1e-12:
+                problems.append(Problem("warning", f"{sc.where(*key)}: window [{w[0]:g}, {w[1]:g}] s is not inside {run}: "
+                                                   f"only its part [{max(w[0], t0):g}, {min(w[1], tf):g}] s has samples"))
         for j, g in enumerate(sc.metrics.step_response):
-            for k, times in (("start", g.start), ("end", g.end)):
-                for label, t in times.items():
-                    if not (t0 - 1e-12 <= t <= tf + 1e-12):
-                        problems.append(Problem("warning", f"{sc.where('metrics', 'step_response', j, k, label)}: t = {t:g} s is outside the run [{t0:g}, {tf:g}] s (its values will be null)"))
+            for label, t in g.start.items():
+                key = ("metrics", "step_response", j, "start", label)
+                if t > tf + 1e-12:
+                    never(key, stop_file, f"t = {t:g} s is after the stop time: the step response has no sample")
+                elif t < t0 - 1e-12:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s is before {run}: its times are measured from it"))
 
     def references(self) -> None:
         """Recorded, metric and plotted variables exist."""
@@ -474,6 +529,34 @@ class _Checker:
                     resolve(VarRef.parse(x), ("plots", j, "panels", n, m))
             for x in p.true_values:
                 resolve(VarRef.parse(x), ("plots", j, "true_values", x))
+
+
+    def telemetry(self) -> None:
+        """With telemetry on (a [mavlink] url or --mavlink): the pose and estimate signals are numeric
+        outputs (they are sent from the signal vector, where outputs live); estimates left out are said."""
+        spec = self.sc.mavlink
+        if spec.url is None:
+            return
+        from .mavlink import estimates_of
+
+        given = "estimates" if spec.estimates is not None else None
+        refs = [(("mavlink", "pose", f), ref) for f, ref in spec.pose.items()]
+        estimates, warnings = estimates_of(System(self.sc, self.comps), spec)
+        refs += [(("mavlink", "estimates", n) if given else ("mavlink",), ref) for n, ref in estimates.items()]
+        for key, ref in refs:
+            r = VarRef.parse(ref)
+            if r.component not in self.comps:
+                if r.component in self.sc.components:
+                    continue  # its FMU could not be read: reported already
+                hint = ("; give [mavlink] pose = \"COMPONENT\" (the one whose outputs x .. r are the pose) or a table "
+                        "field = \"comp.var\"") if key[1:2] == ("pose",) else ""
+                self.error(key, f"no component '{r.component}' for '{ref}'{suggest(r.component, self.comps)}{hint}")
+                continue
+            v = self.resolve(r, key, "output")
+            if v is not None and (v.causality != "output" or v.type not in NUMERIC_TYPES):
+                self.error(key, f"'{ref}' is a {v.causality} {v.type}; telemetry sends numeric outputs")
+        for w in warnings:
+            self.problems.append(Problem("warning", f"{self.sc.path}: {w}"))
 
 
 def load_system(sc: Scenario, fmu_dir: Path | str | None = None) -> System:

@@ -532,6 +532,13 @@ class _Checker:
             elif w[0] < t0 - 1e-12 or w[1] > tf + 1e-12:
                 problems.append(Problem("warning", f"{sc.where(*key)}: window [{w[0]:g}, {w[1]:g}] s is not inside {run}: "
                                                    f"only its part [{max(w[0], t0):g}, {min(w[1], tf):g}] s has samples"))
+        for j, g in enumerate(sc.metrics.step_response):
+            for label, t in g.start.items():
+                key = ("metrics", "step_response", j, "start", label)
+                if t > tf + 1e-12:
+                    never(key, stop_file, f"t = {t:g} s is after the stop time: the step response has no sample")
+                elif t < t0 - 1e-12:
+                    problems.append(Problem("warning", f"{sc.where(*key)}: t = {t:g} s is before {run}: its times are measured from it"))
 
     def references(self) -> None:
         """Recorded, metric and plotted variables exist."""
@@ -542,7 +549,8 @@ class _Checker:
                 resolve(VarRef.parse(x), ("record", tab, j))
         for j, x in enumerate(sc.metrics.final):
             resolve(VarRef.parse(x), ("metrics", "final", j))
-        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking)):
+        for kind, group in (("fitness", sc.metrics.fitness), ("tracking", sc.metrics.tracking),
+                            ("step_response", sc.metrics.step_response)):
             for j, g in enumerate(group):
                 for label, (a, b) in g.pairs.items():
                     for x in (a, b):

@@ -203,7 +203,8 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True, on_abandon: Callable[[RunResult], int] | None = None) -> RunResult:
+                 results_csv: bool = True, on_abandon: Callable[[RunResult], int] | None = None,
+                 initialisation_probe: bool = True) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -215,6 +216,9 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
     expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
     ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it).
+    ``initialisation_probe=False`` skips initialising our components in throw-away processes before
+    the run (system.check_system): a campaign has probed each kind of point once while preparing, and
+    a point whose values a component refuses then ends ``failed`` at initialisation, naming why.
 
     An FMU call in this process that does not return, when a signal came (a grace period of
     ``engine.watchdog.GRACE`` s) or beyond ``[simulation] step_timeout``, cannot be abandoned: the
@@ -240,7 +244,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
     check_out_dir(out, run_outputs.files(sc) + [LOCK_FILE])
     ensure_components(sc, fmu_dir, builder)
-    system = load_system(sc, fmu_dir)
+    system = load_system(sc, fmu_dir, initialisation_probe=initialisation_probe)
     checkpoints = prepare(system, out, save_state_at, resume_from)
     lock = FolderLock(out)
 

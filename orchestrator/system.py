@@ -269,8 +269,11 @@ def _value_ok(v: Var, value: Any) -> bool:
     return False
 
 
-def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[System | None, list[Problem]]:
-    """Check the scenario against the FMUs' interfaces (no instantiation). Returns (system or None, problems)."""
+def check_system(sc: Scenario, fmu_dir: Path | str | None = None, *,
+                 initialisation_probe: bool = True) -> tuple[System | None, list[Problem]]:
+    """Check the scenario against the FMUs' interfaces (nothing instantiated in this process) and,
+    with ``initialisation_probe``, initialise each of our components once in a throw-away process
+    (:func:`_check_initialisation`). Returns (system or None, problems)."""
     problems: list[Problem] = []
     comps = _read_components(sc, fmu_dir, problems)
     system = System(sc, comps, problems)
@@ -281,7 +284,7 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
     check.times()
     check.references()
     check.telemetry()
-    if not errors_of(problems):
+    if initialisation_probe and not errors_of(problems):
         _check_initialisation(sc, comps, problems)
     if errors_of(problems):
         return None, problems
@@ -591,8 +594,8 @@ class _Checker:
             self.problems.append(Problem("warning", f"{self.sc.path}: {w}"))
 
 
-def load_system(sc: Scenario, fmu_dir: Path | str | None = None) -> System:
-    system, problems = check_system(sc, fmu_dir)
+def load_system(sc: Scenario, fmu_dir: Path | str | None = None, *, initialisation_probe: bool = True) -> System:
+    system, problems = check_system(sc, fmu_dir, initialisation_probe=initialisation_probe)
     raise_if_errors(problems, f"{sc.path}: the scenario does not fit its FMUs")
     assert system is not None
     return system

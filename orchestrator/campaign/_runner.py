@@ -51,6 +51,8 @@ def run_point(scenario: Path | str, overrides: dict[str, Any], fmus: dict[str, s
     """Run one point with each component's FMU at the given local file; return metrics.json's document.
 
     No build, no plots, no progress output: the campaign has built and shipped the FMUs. Without
-    ``results_csv`` (a campaign that keeps no run folder) the run writes none: same metrics."""
+    ``results_csv`` (a campaign that keeps no run folder) the run writes none: same metrics. The
+    initialisation probe is left out: prepare probed each kind of point once (a probe is a process
+    per component, which would cost more than a flight's run); a refused point is a failed row."""
     sc = api.with_fmus(load_point(scenario, overrides), fmus)
-    return api.run_scenario(sc, out_dir, plots=False, results_csv=results_csv).metrics
+    return api.run_scenario(sc, out_dir, plots=False, results_csv=results_csv, initialisation_probe=False).metrics

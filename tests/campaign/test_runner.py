@@ -40,3 +40,20 @@ def test_an_unknown_variable_is_found_by_the_fmu_checks(crashy_scenario):
     sc = _runner.load_point(crashy_scenario, {"crashy.mdoe": 1})
     with pytest.raises(InputError, match="did you mean 'mode'"):
         _runner.check_against_fmus(sc)
+
+
+def test_a_campaign_point_runs_without_the_initialisation_probe(tmp_path, monkeypatch):
+    """Prepare probes each kind of point once; a point's run must not start a process per
+    component again (for the flight report's 600 flights that cost more than the flights)."""
+    from uavcosim import system
+
+    def no_probe(*args, **kwargs):
+        raise AssertionError("a campaign point ran the initialisation probe")
+
+    monkeypatch.setattr(system, "_check_initialisation", no_probe)
+    fmus = {name: str(REPO / "build" / "fmus" / f"{c}.fmu") for name, c in
+            (("trajectory", "ReferenceTrajectory"), ("position", "PositionPD"), ("attitude", "AttitudeNAS"), ("plant", "QuadrotorPlant"))}
+    metrics = _runner.run_point(NAS, {"simulation.stop_time": 0.05}, fmus, tmp_path / "run", results_csv=False)
+    assert metrics["status"] == "complete"
+    with pytest.raises(AssertionError, match="initialisation probe"):  # and the switch is what skips it
+        _runner.check_against_fmus(_runner.load_point(NAS, {}), None)

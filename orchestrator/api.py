@@ -181,7 +181,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True) -> RunResult:
+                 results_csv: bool = True, observer=None) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -192,7 +192,9 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
     expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
-    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it).
+    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it);
+    ``observer``: something with ``bind(system, layout, faults) -> observe(k, t, sig)``, called once
+    per macro step with the values row k records (the live view's :class:`uavcosim.live.LiveFeed`).
 
     ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
     written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
@@ -214,7 +216,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     system = load_system(sc, fmu_dir)
     checkpoints = prepare(system, out, save_state_at, resume_from)
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv)
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer)
     if results_csv:
         raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
     with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it

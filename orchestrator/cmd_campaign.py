@@ -15,6 +15,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, metavar="N",
                    help="local workers, each running its points in its own process (default: one per core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask cluster (e.g. tcp://10.0.0.5:8786) instead of a local one")
+    p.add_argument("--dashboard", default="127.0.0.1:8787", metavar="HOST:PORT",
+                   help="where the local cluster serves Dask's own dashboard (default 127.0.0.1:8787; 'none': no "
+                        "dashboard); its address is printed as the runs start")
     p.add_argument("--resume", action="store_true", help="finish an interrupted campaign in DIR: run only the points that have no row")
     p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are built and found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
     p.add_argument("--quiet", action="store_true", help="no progress line, no summary")
@@ -32,7 +35,7 @@ def run(args) -> int:
     with immediate("while the campaign ran"):  # the runs are in the workers' sandboxes, not here
         result = run_campaign(args.campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                               fmu_dir=args.fmu_dir, show_progress=not args.quiet, make_plots=not args.no_plots,
-                              builder=cli_builder)
+                              builder=cli_builder, dashboard=None if args.dashboard.lower() == "none" else args.dashboard)
     if not args.quiet:
         print(summary(result))
     return 0

@@ -20,6 +20,7 @@ from .model import COUPLINGS, ISOLATIONS
 from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
+LIVE_PORT = 5006  # Bokeh's own default port
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -43,9 +44,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--save-state-at", action="append", default=[], type=_times, metavar="T[,T...]",
                    help="write a checkpoint of the whole run at time T (s, on the macro grid) to "
                         "OUT/checkpoint_<T>s.zip; repeatable, or a comma-separated list")
+    p.add_argument("--live", nargs="?", type=int, const=LIVE_PORT, metavar="PORT",
+                   help=f"serve live plots of the run's [[plots]] at http://127.0.0.1:PORT/ while it goes (default port "
+                        f"{LIVE_PORT}; 0: a free one); on a terminal the page stays until Enter (docs/live.md)")
     p.add_argument("--resume-from", metavar="CHECKPOINT",
                    help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
                         "(results.csv and metrics cover the whole run)")
+
+
+def _open_live(system, port: int | None):
+    """The live view (``--live``), its address printed before the run starts."""
+    if port is None:
+        return None
+    from .live import open_live_view
+
+    live = open_live_view(system, port)
+    print(f"uavcosim run: live view at {live.url}", file=sys.stderr, flush=True)
+    return live
+
+
+def _linger(live) -> None:
+    """On a terminal the page stays until Enter, so a fast run can be looked at; elsewhere
+    (scripts, tests) the server stops with the command."""
+    try:
+        if sys.stdin is not None and sys.stdin.isatty():
+            input(f"uavcosim run: the live view stays at {live.url}; press Enter to close it ")
+    except EOFError:
+        pass
+    finally:
+        live.close()
 
 
 def _times(text: str) -> list[float]:
@@ -129,15 +156,23 @@ def run(args) -> int:
     if not quiet:
         for p in v.problems:
             print(f"uavcosim run: {p}", file=sys.stderr)
+    live = _open_live(v.system, args.live)
+    res = None
     try:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder,
                                save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
-                               allow_large_output=args.allow_large_output)
+                               allow_large_output=args.allow_large_output, observer=live.feed if live else None)
     finally:
         prog.close()
+        if live is not None:
+            live.finished(res.status if res is not None else "ended by an error")
+            if res is None:
+                live.close()
     if not quiet:
         print(summary(res.metrics, out))
+    if live is not None:
+        _linger(live)
     if res.status == "failed":
         raise RunError(f"{res.message}\n(results up to t = {res.t_end:g} s are in {out}; metrics.json says status 'failed')")
     if res.status == "terminated":

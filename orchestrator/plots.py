@@ -9,6 +9,16 @@ import numpy as np
 MAX_POINTS = 50_000  # per line; a longer run is drawn with every n-th sample (a figure has ~1000 pixels)
 
 
+def axis_label(variables, units: dict[str, str | None]) -> str:
+    """A y-axis label for a panel: the variables' names without their component, and the unit
+    (one for all when they share it): ``x_ref, x [m]``; ``-`` where the FMU declares no unit."""
+    names = [v.split(".", 1)[-1] for v in variables]
+    us = [units.get(v) or "-" for v in variables]
+    if len(set(us)) == 1:
+        return f"{', '.join(names)} [{us[0]}]"
+    return ", ".join(f"{n} [{u}]" for n, u in zip(names, us))
+
+
 def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "",
                events: list[dict] | None = None) -> list[Path]:
     """Write one PNG per PlotSpec into ``out_dir``; returns the files written.

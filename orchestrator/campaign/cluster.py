@@ -39,6 +39,12 @@ EMBEDDED_CLUSTER_CONFIG = {
 }
 
 
+# Dask's own dashboard (task stream, each worker's CPU and memory, progress: Bokeh pages served by
+# the scheduler) for the embedded cluster, on this machine only; port 8787 is Dask's default (Dask
+# picks another one, and says so, when it is taken). None: no dashboard.
+DASHBOARD = "127.0.0.1:8787"
+
+
 def default_workers() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -58,9 +64,10 @@ def _probe(address: str) -> None:
         raise InputError(f"--scheduler {address}: cannot connect: {exc}") from None
 
 
-def connect(workers: int | None, scheduler: str | None):
+def connect(workers: int | None, scheduler: str | None, dashboard: str | None = DASHBOARD):
     """(client, cluster or None): an existing cluster, or an embedded one of ``workers`` threads
-    (default: one per core); :class:`ClusterStart` also starts their sandboxes."""
+    (default: one per core) with Dask's dashboard at ``dashboard`` (host:port; None: none);
+    :class:`ClusterStart` also starts their sandboxes."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -72,17 +79,32 @@ def connect(workers: int | None, scheduler: str | None):
             raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     n = workers or default_workers()
     with dask.config.set(EMBEDDED_CLUSTER_CONFIG):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=None,
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=dashboard,
                                silence_logs=logging.ERROR)
     return Client(cluster), cluster
+
+
+def dashboard_link(client, cluster, dashboard: str | None = DASHBOARD) -> str | None:
+    """The address of Dask's dashboard: the embedded cluster's as bound (Dask's own link names the
+    machine's network address, where it does not listen), an existing scheduler's as it reports it."""
+    if cluster is not None:
+        if dashboard is None or cluster.scheduler.services.get("dashboard") is None:
+            return None
+        host = dashboard.rpartition(":")[0] or "127.0.0.1"
+        return f"http://{host}:{cluster.scheduler.http_server.port}/status"
+    try:
+        return client.dashboard_link or None
+    except (KeyError, AttributeError):  # a scheduler started without its dashboard
+        return None
 
 
 class ClusterStart:
     """:func:`connect` in a thread, and for an embedded cluster a sandbox per worker: :meth:`get`
     waits for it (and raises what it raised); :meth:`close` closes whatever it started, used or not."""
 
-    def __init__(self, workers: int | None, scheduler: str | None):
+    def __init__(self, workers: int | None, scheduler: str | None, dashboard: str | None = DASHBOARD):
         self._embedded = scheduler is None
+        self.dashboard = dashboard
         if self._embedded:
             from distributed.gc import enable_gc_diagnosis
 
@@ -97,13 +119,13 @@ class ClusterStart:
             enable_gc_diagnosis()
         self._result = None
         self._error: BaseException | None = None
-        self._thread = threading.Thread(target=self._start, args=(workers, scheduler), name="uavcosim-cluster-start",
+        self._thread = threading.Thread(target=self._start, args=(workers, scheduler, dashboard), name="uavcosim-cluster-start",
                                         daemon=True)
         self._thread.start()
 
-    def _start(self, workers, scheduler) -> None:
+    def _start(self, workers, scheduler, dashboard) -> None:
         try:
-            self._result = connect(workers, scheduler)
+            self._result = connect(workers, scheduler, dashboard)
         except BaseException as exc:  # noqa: BLE001 - handed to the main thread by get()
             self._error = exc
 
@@ -113,6 +135,11 @@ class ClusterStart:
         if self._error is not None:
             raise self._error
         return self._result
+
+    def dashboard_link(self) -> str | None:
+        """Dask's dashboard for this cluster, once started (None: it has none)."""
+        client, cluster = self.get()
+        return dashboard_link(client, cluster, self.dashboard)
 
     def close(self) -> None:
         """Close the client, an embedded cluster and its workers' sandboxes (in this process);

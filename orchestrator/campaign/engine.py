@@ -18,7 +18,7 @@ from typing import Any
 
 from ..errors import InputError, RunError, UavcosimError
 from . import table
-from .cluster import ClusterStart
+from .cluster import DASHBOARD, ClusterStart
 from .prepare import Prepared, prepare
 from .progress import CampaignProgress
 from .spec import Campaign, Point, load_campaign
@@ -97,11 +97,13 @@ def _keep_files(out_dir: Path, run_id: str, files: dict[str, bytes]) -> None:
 
 def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, fmu_dir=None, show_progress: bool = True,
-                 make_plots: bool = True, stream=None, builder=None) -> CampaignResult:
+                 make_plots: bool = True, stream=None, builder=None, dashboard: str | None = DASHBOARD) -> CampaignResult:
     """Run every missing point of the campaign file at ``path``; return the full table's rows.
 
     ``builder`` (an :data:`uavcosim.api.ComponentBuilder`) builds bare-named components; without
-    one they must already be built in ``fmu_dir`` (the command passes ``cmd_build.cli_builder``)."""
+    one they must already be built in ``fmu_dir`` (the command passes ``cmd_build.cli_builder``).
+    ``dashboard``: where the embedded cluster serves Dask's dashboard (host:port; None: nowhere);
+    its address is printed on ``stream`` as the runs start."""
     stream = stream or sys.stderr
     t_start = time.perf_counter()
     campaign = load_campaign(path)
@@ -110,7 +112,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
         raise InputError(f"--workers: expected a number >= 1, got {workers}")
     # the cluster starts while the points are validated, unless the journal already has them all
     journal = table.read_journal(out_dir)
-    starting = None if all(p.run_id in journal for p in campaign.points()) else ClusterStart(workers, scheduler)
+    starting = None if all(p.run_id in journal for p in campaign.points()) else ClusterStart(workers, scheduler, dashboard)
     try:
         prepared = prepare(campaign, fmu_dir, builder)
         fingerprint = campaign.fingerprint(prepared.fingerprint_extra())
@@ -128,7 +130,7 @@ def run_campaign(path: Path | str, out_dir: Path | str | None = None, *, workers
               file=stream)
     start_up = 0.0
     if todo:
-        starting = starting or ClusterStart(workers, scheduler)  # the journal changed since it was first read
+        starting = starting or ClusterStart(workers, scheduler, dashboard)  # the journal changed since it was first read
         start_up = _run_missing(starting, campaign, prepared, todo, done, out_dir, progress, f"{path}", t_start, stream)
     elif starting is not None:
         starting.close()
@@ -151,6 +153,10 @@ def _run_missing(starting: ClusterStart, campaign: Campaign, prepared: Prepared,
 
     try:
         client, _ = starting.get()
+        if progress.enabled:
+            link = starting.dashboard_link()
+            print(f"{campaign.name}: {len(todo)} run{'s' if len(todo) != 1 else ''} on Dask; its dashboard (tasks, workers' CPU and memory): "
+                  f"{link or 'none (--dashboard none, or the scheduler serves none)'}", file=stream, flush=True)
         blobs = client.scatter(prepared.blobs, hash=True)
         start_up = time.perf_counter() - t_start
         session = uuid.uuid4().hex[:8]

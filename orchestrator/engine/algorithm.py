@@ -244,12 +244,13 @@ def record_row(recorder, sig: np.ndarray, rec_idx: np.ndarray, slow_rec: list, t
 
 def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps: int, jacobi: bool,
              recorder, rec_idx: np.ndarray, slow_rec: list, rec_every: int, progress, state: LoopState,
-             k_start: int = 0, save_k: int = -1, on_save=None) -> str | None:
+             k_start: int = 0, save_k: int = -1, on_save=None, observe=None) -> str | None:
     """The macro steps k_start .. n_steps-1: the one FMI call sequence. Returns the divergence message
     (None if none); FMU errors raise RunError, with ``state.k_done`` the steps completed; a signal
     (:data:`uavcosim.interrupts.STOP`, set by the handler) raises Interrupted after the step it came in.
     At step ``save_k`` (before anything of it happens) ``on_save(k)`` writes a checkpoint and
-    returns the next index to save at (-1: none): one integer comparison per step.
+    returns the next index to save at (-1: none): one integer comparison per step. ``observe(k, t, sig)``
+    (the live view's feed, or None) sees every step's values as row k records them.
 
     One function on purpose, and longer than the others: it runs 6000 x 4 times per paper run,
     so everything is a local, nothing is a call that need not be, and each FMI status is handled
@@ -324,6 +325,8 @@ def run_loop(order: list[Slot], sig: np.ndarray, *, t0: float, h: float, n_steps
                     return bad
                 if nb == recorder.size:
                     recorder.flush()
+        if observe is not None:
+            observe(k, t, sig)
         for ratio, lo, hi, nlo, nhi in commits:
             if ratio == 1 or (k + 1) % ratio == 0:
                 sig[lo:hi] = sig[nlo:nhi]

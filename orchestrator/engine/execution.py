@@ -106,7 +106,7 @@ class Execution:
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
-                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True):
+                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True, observer=None):
         self.system = system
         self.sc = system.scenario
         self.out_dir = Path(out_dir) if out_dir is not None else None
@@ -120,6 +120,7 @@ class Execution:
         # campaign that keeps only metrics would pay on the core another worker needs
         self.results_csv = results_csv and self.out_dir is not None
         self.checkpoints = checkpoints  # engine.checkpoint.Checkpointing, or None
+        self.observer = observer  # live.LiveFeed (bind(system, layout, faults) -> observe(k, t, sig)), or None
         # rows in memory only without results.csv (unless asked): a long run must not grow in memory;
         # a checkpoint holds every row so far, so a run with checkpoints keeps them
         if keep_rows is None:
@@ -227,12 +228,13 @@ class Execution:
         if self.checkpoints is not None:  # a resumed run starts at the checkpoint's step, in its state
             k0, save_k, on_save = self.checkpoints.attach(layout, insts, sig, manipulators.faults, recorder)
             state.k_done = k0
+        observe = None if self.observer is None else self.observer.bind(self.system, layout, manipulators.faults)
         bad = ended = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N,
                                      jacobi=sc.coupling == "jacobi", recorder=recorder, rec_idx=rec_idx, slow_rec=slow_rec,
                                      rec_every=rec_every, progress=self.progress, state=state,
-                                     k_start=k0, save_k=save_k, on_save=on_save)
+                                     k_start=k0, save_k=save_k, on_save=on_save, observe=observe)
         except Terminated as exc:  # a component (FMI 2.0 or 3.0) ended the run: t_k is its stop time
             ended = exc
         finally:
@@ -240,7 +242,10 @@ class Execution:
             if state.loop_t0 is not None:
                 out.loop_time = _time.perf_counter() - state.loop_t0
         if bad is None:  # the final row, at t_stop (or when a component ended the run)
-            algorithm.record_row(recorder, sig, rec_idx, slow_rec, tf if ended is None else time_at(t0, h, state.k_done))
+            t_last = tf if ended is None else time_at(t0, h, state.k_done)
+            algorithm.record_row(recorder, sig, rec_idx, slow_rec, t_last)
+            if observe is not None:
+                observe(0, t_last, sig)  # the last row too (k = 0: never decimated away)
             bad = recorder.check_and_flush()
             if self.progress is not None and ended is None:
                 self.progress(N, N)

@@ -81,7 +81,7 @@ def _sandbox_pid(_):
 
 
 def test_a_failure_to_start_reaches_the_caller_and_close_is_quiet(monkeypatch):
-    def refuse(workers, scheduler):
+    def refuse(workers, scheduler, dashboard):
         raise InputError(f"--scheduler {scheduler}: cannot connect: refused")
 
     monkeypatch.setattr(cluster, "connect", refuse)
@@ -94,7 +94,7 @@ def test_a_failure_to_start_reaches_the_caller_and_close_is_quiet(monkeypatch):
 def test_an_embedded_cluster_that_fails_to_start_leaves_no_sandbox_behind(monkeypatch):
     from uavcosim.campaign import worker
 
-    def fail(workers, scheduler):
+    def fail(workers, scheduler, dashboard):
         raise OSError("no ports left")
 
     monkeypatch.setattr(cluster, "connect", fail)
@@ -117,7 +117,7 @@ def test_dasks_gc_hook_is_in_place_before_the_cluster_starts_in_its_thread(monke
 
     release = threading.Event()
     real = cluster.connect
-    monkeypatch.setattr(cluster, "connect", lambda w, s: (release.wait(10), real(w, s))[1])
+    monkeypatch.setattr(cluster, "connect", lambda w, s, d: (release.wait(10), real(w, s, d))[1])
     started = cluster.ClusterStart(1, None)
     try:
         hooked_first = dgc._gc_diagnosis._gc_callback in gc.callbacks  # the cluster has not started yet
@@ -133,3 +133,25 @@ def test_a_scheduler_address_nobody_answers_fails_at_once():
     with pytest.raises(InputError, match=r"--scheduler tcp://127.0.0.1:9: cannot connect: .*refused"):
         cluster.connect(None, "tcp://127.0.0.1:9")  # the discard port: nothing listens
     assert time.monotonic() - t0 < 5  # not Dask's 20 s of retries
+
+
+def test_the_embedded_cluster_serves_dasks_dashboard_on_this_machine_only_and_names_its_address():
+    """Dask's own dashboard (Bokeh pages of the scheduler): at the address the campaign prints, on
+    127.0.0.1, its scripts from the scheduler itself; ``None`` starts none."""
+    import re
+    import urllib.request
+
+    started = cluster.ClusterStart(1, None, "127.0.0.1:0")
+    try:
+        link = started.dashboard_link()
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/status", link), link
+        html = urllib.request.urlopen(link, timeout=60).read().decode()
+        scripts = re.findall(r'<script[^>]*src="([^"]+)"', html)
+        assert scripts and not [s for s in scripts if re.match(r"(https?:)?//", s)], scripts
+    finally:
+        started.close()
+    started = cluster.ClusterStart(1, None, None)
+    try:
+        assert started.dashboard_link() is None
+    finally:
+        started.close()

@@ -154,3 +154,21 @@ def test_a_dead_worker_is_a_crashed_row_and_other_errors_a_failed_row():
     assert r["status"] == "crashed" and "tcp://127.0.0.1:1234" in r["message"]
     r = _failure_reply(RuntimeError("lost"))
     assert r == {"status": "failed", "message": "RuntimeError: lost"}
+
+
+def test_the_start_up_line_names_dasks_dashboard(write_campaign, tmp_path):
+    import io
+    import re
+
+    camp = write_campaign(f"""
+        name = "dash"
+        scenarios = ["{PAPER / 'nas_nominal.toml'}"]
+        stop_time = 0.5
+        [grid]
+        "attitude.alpha" = [250.0]
+        """)
+    stream = io.StringIO()
+    run_campaign(camp, tmp_path / "camp", workers=1, show_progress=True, make_plots=False, stream=stream,
+                 builder=ensure_built, dashboard="127.0.0.1:0")
+    assert re.search(r"^dash: 1 run on Dask; its dashboard \(tasks, workers' CPU and memory\): http://127\.0\.0\.1:\d+/status$",
+                     stream.getvalue(), re.M), stream.getvalue()

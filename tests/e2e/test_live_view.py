@@ -1,0 +1,89 @@
+"""``uavcosim run --live``: the page, opened in headless Chromium while a run goes, shows data that
+advances, equals the recorded results, marks nothing from outside 127.0.0.1 (docs/live.md).
+
+The run is the paper's fine-step NAS experiment (0.025 ms, 40 000 macro steps per simulated
+second, recorded every 1 ms), 30 s long: longer than any machine this project runs on needs for
+two screenshots seconds apart while it flies, so no pacing of its own; the test ends it with
+SIGINT once it has seen enough (an interrupted run keeps every row: the page's points are
+compared with them). On a loaded 2-core machine the headless browser is the slow part (it
+redraws twelve figures per batch in software): the timeouts are generous for that.
+"""
+import csv
+import io
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from _chromium import Browser
+from _e2e import ROOT
+from PIL import Image
+
+SCENARIO = ROOT / "scenarios" / "paper" / "nas_nominal_fine.toml"
+SOURCE = "Bokeh.documents[0].get_model_by_name('live').data"
+
+
+def _start_run(out: Path):
+    scenario = out.parent / "live_fine.toml"
+    scenario.write_text(f'extends = "{SCENARIO}"\nname = "live_fine"\n[record]\ninterval = 0.001\n')
+    log = open(out.parent / "run.stderr", "w+")
+    proc = subprocess.Popen([sys.executable, "-m", "uavcosim.cli", "run", scenario, "--live", "0", "--out", out,
+                             "--no-plots", "--quiet"],
+                            cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=log, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        log.seek(0)
+        for line in log.read().splitlines():
+            if "live view at " in line:
+                return proc, line.split("live view at ")[1].strip(), log
+        assert proc.poll() is None, f"the run ended before serving the live view:\n{log.read()}"
+        time.sleep(0.2)
+    raise AssertionError("no live view address within 120 s")
+
+
+def _changed_pixels(a: bytes, b: bytes) -> int:
+    x = np.asarray(Image.open(io.BytesIO(a)).convert("RGB"), dtype=np.int16)
+    y = np.asarray(Image.open(io.BytesIO(b)).convert("RGB"), dtype=np.int16)
+    assert x.shape == y.shape
+    return int((np.abs(x - y).sum(axis=2) > 30).sum())
+
+
+def test_the_live_page_advances_while_the_run_goes_and_loads_nothing_from_outside(tmp_path):
+    out = tmp_path / "live"
+    proc, url, log = _start_run(out)
+    try:
+        assert url.startswith("http://127.0.0.1:"), url
+        with Browser() as browser:
+            browser.open(url)
+            browser.wait_for(f"Bokeh.documents.length > 0 && {SOURCE}.t.length > 0", timeout=180)
+            t1 = browser.evaluate(f"Math.max(...{SOURCE}.t)")
+            shot1 = browser.screenshot(tmp_path / "live1.png")
+            time.sleep(3.0)
+            t2 = browser.evaluate(f"Math.max(...{SOURCE}.t)")
+            shot2 = browser.screenshot(tmp_path / "live2.png")
+            assert proc.poll() is None, "the run ended before the second screenshot: nothing shows that the page advances"
+            assert t2 > t1 + 0.05, f"the plotted time did not advance: {t1} s, then {t2} s"
+            changed = _changed_pixels(shot1, shot2)
+            assert changed > 500, f"only {changed} pixels differ between the screenshots 3 s apart"
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(120) == 130, log.read()
+            t_live = np.array(browser.evaluate(f"Array.from({SOURCE}.t)"))
+            x_live = np.array(browser.evaluate(f"Array.from({SOURCE}.v_plant_x)"))
+            browser.call("Runtime.evaluate", expression="1")  # reads the request events still queued
+            requests = list(browser.requests)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    # every request the page made went to the live view's own server (page, BokehJS, websocket)
+    assert requests and all(r.startswith(url.rstrip("/")) or r.startswith(("data:", "about:")) for r in requests), requests
+    # the live points are the recorded rows at the same times, decimated, the last one included
+    with open(out / "results.csv") as f:
+        header = next(csv.reader(f))
+    it, ix = header.index("time"), header.index("plant.x")
+    rec = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, usecols=(it, ix))
+    rows = np.searchsorted(rec[:, 0], t_live)
+    assert np.array_equal(rec[rows, 0], t_live) and np.array_equal(rec[rows, 1], x_live)
+    assert np.allclose(np.diff(t_live), 0.02)  # 50 points per simulated second
+    assert t_live[-1] >= t2  # (a starved headless browser lags the run: the page's end is not the run's)

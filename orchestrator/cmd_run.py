@@ -112,7 +112,7 @@ def summary(data: dict, out_dir: Path) -> str:
                 rows.append((f"final {k}", _fmt(v)))
             continue
         for k, v in vals.items():
-            if k in ("window", "samples"):
+            if k in ("window", "samples", "error_to_signal"):
                 continue
             if isinstance(v, dict):  # one line per pair: whole run, then the max in each window
                 windows = "".join(f"  [{w['window'][0]:g}, {w['window'][1]:g}] max {_fmt(w['max'])}" for w in v.get("windows", []))
@@ -123,6 +123,7 @@ def summary(data: dict, out_dir: Path) -> str:
         width = max(len(a) for a, _ in rows)
         lines.append("metrics")
         lines += [f"  {a.ljust(width)}  {b}" for a, b in rows]
+    lines += ill_conditioned_notes(m)
     if data.get("profile"):
         p = data["profile"]
         lines.append(f"profile    FMU calls {p['fmu_us_per_step']:.1f} us/step, master overhead {p['overhead_us_per_step']:.1f} us/step")
@@ -132,6 +133,34 @@ def summary(data: dict, out_dir: Path) -> str:
         lines.append(f"checkpoint {path}")
     lines.append(f"output     {out_dir}")
     return "\n".join(lines)
+
+
+def ill_conditioned_notes(metrics: dict) -> list[str]:
+    """A note per Eq 43 column whose signal barely moves against its error (metrics.ILL_CONDITIONED),
+    naming the tracking column with the same pair to read instead (absolute error, well conditioned)."""
+    from .metrics import ILL_CONDITIONED
+
+    notes = []
+    for group, vals in metrics.items():
+        ratios = vals.get("error_to_signal") if isinstance(vals, dict) else None
+        if not isinstance(ratios, dict):
+            continue
+        bad = [k for k, r in ratios.items() if r is not None and r > ILL_CONDITIONED]
+        if not bad:
+            continue
+        w = vals.get("window") or []
+        where = f" over [{w[0]:g}, {w[1]:g}] s" if len(w) == 2 else ""
+        for k in bad:
+            instead = next((f"{g}.{k}" for g, v in metrics.items() if g != group and isinstance(v, dict)
+                            and isinstance(v.get(k), dict) and "rms" in v[k]), None)
+            notes.append(f"note       {group}.{k} = {_fmt(vals.get(k))} % is ill-conditioned: its error is "
+                         f"{ratios[k]:.3g} x the signal's own norm{where} (Eq 43 = 100 (1 - ||ref - {k}|| / ||{k}||); "
+                         f"{k} barely moves), so it says little about tracking"
+                         + (f"; read {instead} (absolute error, rms and max) instead" if instead else ""))
+        good = [k for k in ratios if k not in bad and k != "mean"]
+        notes.append(f"note       {group}.mean averages {', '.join(bad)} in: read "
+                     + (f"{', '.join(f'{group}.{k}' for k in good)} for Eq 43" if good else "the absolute errors"))
+    return notes
 
 
 def run(args) -> int:

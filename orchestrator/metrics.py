@@ -1,6 +1,9 @@
 """Metrics over recorded samples: pure functions on numpy arrays, and the scenario's [metrics] table.
 
-* :func:`fitness` — the paper's Eq. 43: ``100 * (1 - ||nu_d - nu||_2 / ||nu||_2)``;
+* :func:`fitness` — the paper's Eq. 43: ``100 * (1 - ||nu_d - nu||_2 / ||nu||_2)``, and
+  :func:`error_to_signal`, its conditioning ``||nu_d - nu|| / ||nu||`` (above
+  :data:`ILL_CONDITIONED` the signal barely moves against its error: the fitness is negative and says
+  little about tracking);
 * :func:`rms`, :func:`max_abs` — tracking error statistics;
 * :func:`window_mask` — samples with ``t_from <= t <= t_to``;
 * :func:`compute` — everything a :class:`~uavcosim.model.MetricsSpec` asks for.
@@ -33,6 +36,15 @@ def fitness(reference, actual) -> float | None:
     return 100.0 * (1.0 - float(np.linalg.norm(r - a)) / den)
 
 
+ILL_CONDITIONED = 1.0  # ||error|| / ||signal|| beyond which Eq 43 (then < 0 %) is flagged in the run summary
+
+
+def error_to_signal(reference, actual) -> float | None:
+    """``||reference - actual||_2 / ||actual||_2`` (Eq 43 is ``100 * (1 - this)``); None as :func:`fitness`."""
+    f = fitness(reference, actual)
+    return None if f is None else 1.0 - f / 100.0
+
+
 def rms(e) -> float | None:
     e = np.asarray(e, dtype=float)
     return None if e.size == 0 else float(np.sqrt(np.mean(e * e)))
@@ -56,9 +68,13 @@ def compute(spec, t: np.ndarray, get: Callable[[str], np.ndarray]) -> dict:
     for g in spec.fitness:
         m = window_mask(t, g.window)
         res: dict = {}
+        ratios: dict = {}
         for label, (ref, act) in g.pairs.items():
-            res[label] = fitness(get(ref)[m], get(act)[m])
+            r, a = get(ref)[m], get(act)[m]
+            res[label] = fitness(r, a)
+            ratios[label] = error_to_signal(r, a)
         res["mean"] = mean_of([res[label] for label in g.pairs])
+        res["error_to_signal"] = ratios
         res["window"] = list(g.window) if g.window else [float(t[0]), float(t[-1])] if len(t) else None
         res["samples"] = int(m.sum())
         out[g.name] = res

@@ -49,3 +49,28 @@ def test_compute_from_spec():
     assert out["pos"]["x"]["windows"][0]["max"] == 1.0
     assert out["pos"]["x"]["windows"][1]["rms"] == 0.0
     assert out["final"] == {"y.p": 1.0}
+
+
+def test_an_ill_conditioned_eq43_column_is_flagged_with_the_column_to_read_instead():
+    """Eq 43 on a signal that barely moves (r at -238 % in the README's main job): the summary says
+    so and names the absolute-error column of the same pair; the well-conditioned ones are not flagged."""
+    import numpy as np
+
+    from uavcosim.cmd_run import ill_conditioned_notes
+    from uavcosim.metrics import error_to_signal, fitness
+
+    t = np.linspace(0, 1, 101)
+    moving, still = np.sin(6 * t), 1e-4 * np.sin(6 * t)
+    assert error_to_signal(moving + 0.01, moving) == pytest.approx(1 - fitness(moving + 0.01, moving) / 100)
+    ratio = error_to_signal(still + 3e-4 * np.cos(5 * t), still)
+    assert ratio > 1 and fitness(still + 3e-4 * np.cos(5 * t), still) < 0
+    metrics = {"rate_fitness": {"p": 98.2, "r": -238.3, "mean": -70.0, "window": [15.0, 25.0],
+                                "error_to_signal": {"p": 0.018, "r": 3.383}},
+               "rate_error": {"p": {"rms": 5e-4, "max": 6e-3}, "r": {"rms": 2.9e-4, "max": 3e-3}}}
+    notes = ill_conditioned_notes(metrics)
+    assert len(notes) == 2
+    assert "rate_fitness.r = -238.3 % is ill-conditioned" in notes[0] and "3.38 x" in notes[0]
+    assert "over [15, 25] s" in notes[0] and "read rate_error.r" in notes[0]
+    assert "rate_fitness.mean averages r in: read rate_fitness.p for Eq 43" in notes[1]
+    metrics["rate_fitness"]["error_to_signal"]["r"] = 0.5
+    assert ill_conditioned_notes(metrics) == []

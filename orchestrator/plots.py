@@ -19,11 +19,17 @@ def axis_label(variables, units: dict[str, str | None]) -> str:
     return ", ".join(f"{n} [{u}]" for n, u in zip(names, us))
 
 
+def legend_outside(ax, fontsize: int = 8) -> None:
+    """The legend to the right of the axes, never over the data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, fontsize=fontsize)
+
+
 def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: Path | str, title_suffix: str = "",
-               events: list[dict] | None = None) -> list[Path]:
+               events: list[dict] | None = None, units: dict[str, str | None] | None = None) -> list[Path]:
     """Write one PNG per PlotSpec into ``out_dir``; returns the files written.
 
-    ``events``: fault events (dicts with ``time``), drawn as thin vertical lines on every panel."""
+    ``events``: fault events (dicts with ``time``), drawn as thin vertical lines on every panel;
+    ``units``: variable -> unit, for the y-axis labels (:func:`axis_label`)."""
     if not plots:
         return []
     import matplotlib
@@ -35,7 +41,7 @@ def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: 
     written: list[Path] = []
     for p in plots:
         n = len(p.panels)
-        fig, axes = plt.subplots(n, 1, figsize=(9, 2.4 * n + 0.8), sharex=True, squeeze=False)
+        fig, axes = plt.subplots(n, 1, figsize=(11, 2.4 * n + 0.8), sharex=True, squeeze=False, layout="constrained")
         m = np.ones(t.shape, dtype=bool)
         if p.window:
             m = (t >= p.window[0]) & (t <= p.window[1])
@@ -51,10 +57,10 @@ def make_plots(plots, t: np.ndarray, get: Callable[[str], np.ndarray], out_dir: 
                 if not p.window or p.window[0] <= ev <= p.window[1]:
                     ax.axvline(ev, color="tab:red", linestyle=":", linewidth=0.8, label="fault event" if n_ev == 0 else None)
             ax.grid(True, alpha=0.3)
-            ax.legend(loc="best", fontsize=8)
+            ax.set_ylabel(axis_label(panel, units or {}), fontsize=8)
+            legend_outside(ax)
         axes[-1, 0].set_xlabel("time [s]")
         fig.suptitle(p.title + title_suffix)
-        fig.tight_layout()
         path = out_dir / p.file
         fig.savefig(path, dpi=110)
         plt.close(fig)

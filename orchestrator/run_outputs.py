@@ -48,7 +48,8 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
 
             suffix = "" if res.status == "complete" else f" ({res.status} at t = {res.t_end:g} s)"
             try:
-                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events)]
+                units = {v: system.var(v)[1].unit for p in sc.plots for panel in p.panels for v in panel}
+                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events, units)]
             except Exception as exc:
                 data["plots_error"] = f"{type(exc).__name__}: {exc}"
     if res.profile:

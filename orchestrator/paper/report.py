@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..plots import legend_outside
 from ..results import read_results
 
 PARAMS = ("I_R", "k_r", "delta")
@@ -204,12 +205,13 @@ def _plt():
 
 
 COLORS = {"cas": "tab:red", "nas": "tab:blue"}
+ESTIMATE_UNITS = {"I_R": "kg.m2", "k_r": "N.m.s", "delta": "rad/s2"}  # as AttitudeCAS/NAS declare them (docs/interfaces.md)
 
 
 def figure_tracking(series: dict, pairs: list[tuple[str, str, str]], title: str, path: Path, ylabel_unit: str) -> None:
     """Reference vs actual per panel, CAS and NAS overlaid. pairs: (label, ref column, actual column)."""
     plt = _plt()
-    fig, axes = plt.subplots(len(pairs), 1, figsize=(9, 2.3 * len(pairs) + 0.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(pairs), 1, figsize=(11, 2.3 * len(pairs) + 0.8), sharex=True, squeeze=False, layout="constrained")
     for ax, (label, ref, act) in zip(axes[:, 0], pairs):
         for scheme, s in series.items():
             if s is None or not s.has(act):
@@ -220,10 +222,9 @@ def figure_tracking(series: dict, pairs: list[tuple[str, str, str]], title: str,
             ax.plot(s.t, s(act), color=COLORS[scheme], linewidth=1.1, label=f"{label} {scheme.upper()}")
         ax.set_ylabel(f"{label} [{ylabel_unit}]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -233,7 +234,7 @@ def figure_errors(series: dict, title: str, path: Path) -> None:
     plt = _plt()
     rows = [("x", "trajectory.x_ref", "plant.x", "m"), ("y", "trajectory.y_ref", "plant.y", "m"), ("z", "trajectory.z_ref", "plant.z", "m"),
             ("p", "attitude.p_ref", "plant.p", "rad/s"), ("q", "attitude.q_ref", "plant.q", "rad/s"), ("r", "attitude.r_ref", "plant.r", "rad/s")]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    fig, axes = plt.subplots(3, 2, figsize=(13, 7.5), sharex=True, layout="constrained")
     for k, (label, ref, act, unit) in enumerate(rows):
         ax = axes[k % 3, k // 3]
         for scheme, s in series.items():
@@ -241,11 +242,10 @@ def figure_errors(series: dict, title: str, path: Path) -> None:
                 ax.plot(s.t, s(ref) - s(act), color=COLORS[scheme], linewidth=0.9, label=scheme.upper(), alpha=0.85)
         ax.set_ylabel(f"e_{label} [{unit}]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -254,7 +254,7 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
     """Fig 9: effective (solid) and raw (dotted) estimates against the true values (dashed); the
     y axis shows the settled range (early transients may be clipped)."""
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.6), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(11, 7.6), sharex=True, layout="constrained")
     for ax, p in zip(axes, PARAMS):
         for scheme, s in series.items():
             if s is None or not s.has(f"{comp}.{p}_eff"):
@@ -265,15 +265,14 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
         ax.axhline(true_values[p], color="k", linestyle="--", linewidth=1.0, label=f"true {p} = {true_values[p]:g}")
         if targets and targets.get(p) is not None and targets[p] != true_values[p]:
             ax.axhline(targets[p], color="tab:green", linestyle="-.", linewidth=1.0, label=f"{p}/lambda = {targets[p]:g}")
-        ax.set_ylabel(p)
+        ax.set_ylabel(f"{p} [{ESTIMATE_UNITS[p]}]")
         _settled_ylim(ax, [s(f"{comp}.{p}_eff") for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
                       [s.t for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
                       [true_values[p]] + ([targets[p]] if targets and targets.get(p) is not None else []))
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -297,7 +296,7 @@ def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> N
     (torque the plant got) / (torque the controller commanded), with the scheduled profile."""
     plt = _plt()
     cases = [c for c in series_by_case if c != "nominal"]
-    fig, axes = plt.subplots(len(cases), 1, figsize=(9, 2.6 * len(cases) + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(cases), 1, figsize=(11, 2.6 * len(cases) + 0.6), sharex=True, squeeze=False, layout="constrained")
     for ax, case in zip(axes[:, 0], cases):
         s = series_by_case[case]
         sched = manifest["cases"][case]["effectiveness"]
@@ -309,13 +308,12 @@ def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> N
         ts = [p[0] for p in sched] + [t_end]
         ax.step(ts, [p[1] for p in sched] + [sched[-1][1]], where="post", color="k", linewidth=1.0, label="scheduled effectiveness")
         ax.set_ylim(-0.05, 1.1)
-        ax.set_ylabel("effectiveness")
+        ax.set_ylabel("effectiveness [-] (1 = no fault)")
         ax.set_title(manifest["cases"][case]["title"], fontsize=10)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        legend_outside(ax)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle("Fault profiles (Fig 10)")
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

@@ -14,7 +14,7 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -181,7 +181,8 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True, observer=None) -> RunResult:
+                 results_csv: bool = True, observer=None, command: Sequence[str] | None = None,
+                 warnings: Iterable[str] | None = None) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -195,6 +196,11 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it);
     ``observer``: something with ``bind(system, layout, faults) -> observe(k, t, sig)``, called once
     per macro step with the values row k records (the live view's :class:`uavcosim.live.LiveFeed`).
+
+    metrics.json records how the run was asked for: ``command`` (the exact command line, e.g. the
+    CLI's argv), ``overrides`` (``scenario.overrides``: what was set on top of the file as it was loaded)
+    and, in ``warnings``, the warnings given (what the caller printed before the run; default: the
+    checks of the scenario against its FMUs) followed by the run's own.
 
     ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
     written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
@@ -219,6 +225,9 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                           needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer)
     if results_csv:
         raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
+    asked = {"command": list(command) if command is not None else None,
+             "overrides": list(sc.overrides),
+             "warnings": [_bare(p) for p in system.problems if p.severity == "warning"] if warnings is None else list(warnings)}
     with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it
         run_outputs.prepare(out, sc)
         try:
@@ -228,11 +237,16 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
             raise
         try:
             with deferred():  # a signal now waits until every output is written
-                doc = run_outputs.finish(out, system, res, plots=plots)
+                doc = run_outputs.finish(out, system, res, plots=plots, asked=asked)
         finally:
             if res.store is not None:  # later reads of res.execution go to results.csv
                 res.store.remove()
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
+
+
+def _bare(problem) -> str:
+    """A warning as metrics.json keeps it: its text, without the 'warning: ' severity tag."""
+    return str(problem).removeprefix("warning: ")
 
 
 def read_checkpoint(path: Path | str) -> dict[str, Any]:

@@ -42,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     with handled():  # SIGINT/SIGTERM/SIGHUP: a message and 128 + N, never a traceback (interrupts.py)
         try:
             args = make_parser().parse_args(argv)
+            args.argv = list(given)  # the exact command line, for what a command records (metrics.json)
             command = args.command
             return int(args._module.run(args) or 0)
         except UavcosimError as exc:

@@ -191,7 +191,9 @@ def run(args) -> int:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder,
                                save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
-                               allow_large_output=args.allow_large_output, observer=live.feed if live else None)
+                               allow_large_output=args.allow_large_output, observer=live.feed if live else None,
+                               command=["uavcosim", *getattr(args, "argv", ["run", args.scenario])],
+                               warnings=[str(p).removeprefix("warning: ") for p in v.problems if p.severity == "warning"])
     finally:
         prog.close()
         if live is not None:

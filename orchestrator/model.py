@@ -205,6 +205,7 @@ class Scenario:
     provenance: dict[tuple, Path] = field(default_factory=dict, repr=False)
     isolation: str = "none"  # [simulation] isolation: the components' default
     step_timeout: float | None = None  # s, bound on each call to an isolated component (None: unbounded)
+    overrides: list[str] = field(default_factory=list)  # as loaded: KEY=VALUE, and --step/--stop-time/--coupling (metrics.json)
 
     def isolation_of(self, component: str) -> str:
         """Where ``component``'s FMU runs: its own ``isolation``, else the [simulation] default."""

@@ -29,10 +29,18 @@ def interrupted(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
     mark_incomplete(out_dir, why)
 
 
-def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
-    """Metrics and plots of a finished run (whatever its status); returns metrics.json's document."""
+def finish(out_dir: Path, system, res, *, plots: bool, asked: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Metrics and plots of a finished run (whatever its status); returns metrics.json's document.
+    ``asked``: ``command``, ``overrides`` and the ``warnings`` said before the run (put before the run's own)."""
     sc = system.scenario
     data = summary_of(sc, res)
+    if asked:
+        import shlex
+
+        command = asked.get("command")
+        data["command"] = shlex.join(command) if command else None  # as typed: copy it to run the same again
+        data["overrides"] = asked.get("overrides", [])
+        data["warnings"] = list(asked.get("warnings", [])) + data["warnings"]
     if res.rows:
         t = res.column("time")
 

@@ -45,4 +45,8 @@ def load(path: Path | str, *, overrides: Iterable[str] | Mapping[str, Any] = (),
     problems += apply_overrides(doc, prov, overrides, step=step, stop_time=stop_time, coupling=coupling)
     sc, more = parse_document(doc, Path(path).resolve(), prov, files)
     problems += more
+    if sc is not None:  # what was asked on top of the file, for metrics.json
+        items = overrides.items() if isinstance(overrides, Mapping) else ((o, None) for o in overrides)
+        sc.overrides = [f"{k}={v!r}" if v is not None else str(k) for k, v in items]
+        sc.overrides += [f"{opt}={v!r}" for opt, v in (("--step", step), ("--stop-time", stop_time), ("--coupling", coupling)) if v is not None]
     return (sc if not any(p.severity == "error" for p in problems) else None), problems

@@ -32,6 +32,20 @@ def test_run_writes_results_and_summary(write_scenario, tmp_path, capsys):
     assert json.loads((out / "metrics.json").read_text())["status"] == "complete"
 
 
+def test_metrics_json_records_the_command_the_overrides_and_every_warning_the_run_printed(write_scenario, tmp_path, capsys):
+    p = write_scenario(SCEN + "[[metrics.fitness]]\nwindow = [0.0, 1.0]\npairs = { y = ['s.y', 'a.y'] }\n")
+    out = tmp_path / "out dir"
+    argv = ["run", str(p), "--out", str(out), "--set", "a.gain=4", "--stop-time", "0.03"]
+    assert main(argv) == 0
+    printed = [line.removeprefix("uavcosim run: warning: ") for line in capsys.readouterr().err.splitlines()
+               if line.startswith("uavcosim run: warning: ")]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["command"] == f"uavcosim run {p} --out '{out}' --set a.gain=4 --stop-time 0.03"
+    assert m["overrides"] == ["a.gain=4", "--stop-time=0.03"]
+    assert printed and m["warnings"] == printed
+    assert "window [0, 1] s is not inside the run [0, 0.03] s" in m["warnings"][0]
+
+
 def test_run_default_out_dir(write_scenario, tmp_path, monkeypatch, capsys):
     p = write_scenario(SCEN, "mystem.toml")
     monkeypatch.chdir(tmp_path)

@@ -115,6 +115,8 @@ def test_validate_accepts_the_exported_package(tmp_path, fmu_dir):
     problems, system = v.problems, v.system
     assert system is not None and not [p for p in problems if p.severity == "error"]
     assert system.components["fault_effectiveness_p"].feedthrough
+    said = [p.message for p in problems if p.severity == "warning" and "no [metrics] and no [[plots]]" in p.message]
+    assert said and "draws no figure" in said[0]  # a run of the package says what it will not write
 
 
 def test_multi_rate_component_gets_a_step_size_hint(tmp_path, fmu_dir):

@@ -5,6 +5,7 @@ import argparse
 import shlex
 import shutil
 import sys
+import time
 from pathlib import Path
 
 from .errors import RunError
@@ -27,6 +28,7 @@ def run(args: argparse.Namespace) -> int:
     manifest = report.load_manifest(manifest_path)
     exps = report.experiments(manifest, manifest_path.parent, args.setting)
     out = Path(args.out)
+    t0 = time.perf_counter()
     if args.reuse:
         results = report.reuse_runs(exps, out / "runs")
     else:
@@ -41,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
             shutil.copyfile(src, metrics_dir / f"{r.experiment.name}.json")
     argv = [a for a in sys.argv[2:] if a != "--reuse"]  # the command that reproduces the runs
     command = "uavcosim report " + " ".join(shlex.quote(a) for a in argv) if sys.argv[1:2] == ["report"] else "uavcosim report"
-    path = report.write_report(manifest, results, out, command=command.strip(), step=args.step)
+    took = None if args.reuse else (time.perf_counter() - t0, args.jobs)  # a re-render reports the runs' own times only
+    path = report.write_report(manifest, results, out, command=command.strip(), step=args.step, took=took)
     print(f"report: {path}", file=sys.stderr)
     failed = [r.experiment.name for r in results if r.status != "complete"]
     if len(failed) == len(results):

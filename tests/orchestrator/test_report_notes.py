@@ -1,0 +1,27 @@
+"""The report's first paragraph says how long its command ran, and whether the tree it came from
+had uncommitted changes (naming them)."""
+import subprocess
+
+from uavcosim.paper.report import _git_note, _took_note
+
+
+def _git(*args, cwd):
+    subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True)
+
+
+def test_the_git_note_says_clean_or_names_the_uncommitted_changes(tmp_path, monkeypatch):
+    _git("init", "-q", cwd=tmp_path)
+    (tmp_path / "a.txt").write_text("1")
+    _git("add", "a.txt", cwd=tmp_path)
+    _git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x", cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert _git_note().endswith("(a clean tree)")
+    (tmp_path / "a.txt").write_text("2")
+    note = _git_note()
+    assert "**with uncommitted changes** to `a.txt`" in note and "may not reproduce it" in note
+
+
+def test_the_run_time_is_stated_unless_the_report_only_re_renders():
+    note = _took_note((1440.0, 2), [object()] * 18)
+    assert note.startswith(" It ran 18 experiments, 2 at a time, in 24.0 min of wall time on ")
+    assert _took_note(None, []) == ""

@@ -21,7 +21,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from .errors import InputError
 from .fmi.model_description import capability_findings, read_model_description, standard_findings, unit_of
@@ -189,10 +189,55 @@ def check_fmu_against_role(
     return problems
 
 
+# What a signal is, read from its description and name: a reference (desired, commanded) or a
+# measurement (state, estimate). A suggestion never crosses the two: 'psi' (measured yaw) is not
+# 'ref.psi' (the desired yaw) however alike the names.
+_REFERENCE_WORDS = {"ref", "reference", "desired", "command", "cmd", "setpoint", "demand", "target"}
+_MEASURED_WORDS = {"meas", "measured", "measurement", "actual", "state", "feedback", "sensor", "estimated"}
+_STOP_WORDS = {"the", "of", "a", "an", "in", "on", "to", "and", "for", "angle", "total", "value"}
+
+
+def _words(*texts: str | None) -> set[str]:
+    return {w for t in texts if t for w in re.split(r"[^0-9a-z]+", t.lower()) if w and w not in _STOP_WORDS}
+
+
+def _kind(words: set[str]) -> str | None:
+    ref, meas = bool(words & _REFERENCE_WORDS), bool(words & _MEASURED_WORDS)
+    return "reference" if ref and not meas else "measured" if meas and not ref else None
+
+
+def suggest_by_meaning(rv: RoleVariable, candidates: Mapping[str, Any]) -> list[str]:
+    """FMU variables (name -> model variable, of the role variable's causality) that mean what
+    ``rv`` means: never one whose declared unit differs, or that is a reference where a
+    measurement is meant (or the reverse); among the rest, the names :func:`suggest_names` finds,
+    else those whose description says what the role's does (every word of the role's description
+    but the kind, e.g. 'measured yaw angle' -> 'measured yaw psi' for ``meas.att[3]``)."""
+    role_kind = _kind(_words(rv.description, rv.name.replace("_", " ")))
+
+    def fits(name: str) -> bool:
+        v = candidates[name]
+        unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
+        if unit and rv.unit and unit != rv.unit:
+            return False
+        kind = _kind(_words(getattr(v, "description", None), name))
+        return role_kind is None or kind is None or kind == role_kind
+
+    ok = [n for n in candidates if fits(n)]
+    by_name = suggest_names(rv.name, ok)
+    if by_name:
+        return by_name
+    key = _words(rv.description) - _REFERENCE_WORDS - _MEASURED_WORDS
+    if not key:
+        return []
+    best = [n for n in ok if key <= _words(getattr(candidates[n], "description", None), n)
+            and _kind(_words(getattr(candidates[n], "description", None), n)) == role_kind]
+    return sorted(best) if len(best) <= 3 else []
+
+
 def _missing(add, rv, what: str, fmu_vars: dict, targets: dict) -> None:
-    """A role variable the FMU lacks (unmapped): suggest FMU variables that look like it."""
-    free = [n for n, v in fmu_vars.items() if v.causality == rv.causality and n not in targets]
-    sugg = suggest_names(rv.name, free)
+    """A role variable the FMU lacks (unmapped): suggest FMU variables that mean the same (:func:`suggest_by_meaning`)."""
+    free = {n: v for n, v in fmu_vars.items() if v.causality == rv.causality and n not in targets}
+    sugg = suggest_by_meaning(rv, free)
     hint = (f"; did you mean {' or '.join(f'--map {rv.name}={s}' for s in sugg)}?" if sugg
             else f"; map it with --map {rv.name}=<FMU {rv.causality} name>")
     add("error", "missing", f"{what}: the FMU has no variable {rv.name!r}{hint}",

@@ -161,7 +161,10 @@ def test_c_fmu_without_map_reports_missing_and_extra_with_suggestions(c_fmu):
     missing = {p.variable: p for p in problems if p.kind == "missing"}
     assert set(missing) == set(C_MAP) and all(p.severity == "error" for p in missing.values())
     assert missing["thrust"].suggestion == "cmd.thrust"
-    assert missing["phi"].suggestion is None  # meas.att[1]: not guessable
+    # by meaning (causality, unit, description), not spelling alone: the measured yaw is meas.att[3]
+    # ("measured yaw psi"), never ref.psi ("desired yaw angle psi_d"), which is psi_cmd's
+    assert missing["psi"].suggestion == "meas.att[3]" and missing["psi_cmd"].suggestion == "ref.psi"
+    assert {k: p.suggestion for k, p in missing.items()} == C_MAP  # the whole ready-to-paste table is right
     extra = {p.fmu_variable for p in problems if p.kind == "extra"}
     assert extra == set(C_MAP.values())
     assert all(p.severity == "warning" for p in problems if p.kind == "extra")

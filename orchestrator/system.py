@@ -279,7 +279,6 @@ def check_system(sc: Scenario, fmu_dir: Path | str | None = None) -> tuple[Syste
     check.connections()
     check.faults()
     check.times()
-    check.nothing_to_measure()
     check.references()
     if errors_of(problems):
         return None, problems
@@ -451,18 +450,6 @@ class _Checker:
                 for w in wins:
                     if w is not None and (w[0] < t0 - 1e-12 or w[1] > tf + 1e-12):
                         problems.append(Problem("warning", f"{sc.where('metrics', kind, j)}: window [{w[0]:g}, {w[1]:g}] s is not inside the run [{t0:g}, {tf:g}] s"))
-
-    def nothing_to_measure(self) -> None:
-        """An SSP package's run says before it starts that it computes no metrics and draws no plots
-        (a warning, in metrics.json too): SSP 1.0 has no place for them. (A scenario file without
-        them is its author's choice, said in the file.)"""
-        sc = self.sc
-        if sc.path.suffix != ".ssp" or sc.metrics.fitness or sc.metrics.tracking or sc.metrics.final or sc.plots:
-            return
-        self.problems.append(Problem("warning", f"{sc.path}: an SSP package carries no [metrics] and no [[plots]] (SSP 1.0 has "
-                                     "no place for them): this run writes results.csv, fault_events.csv and a metrics.json "
-                                     "without metrics, and draws no figure; run the scenario file the package was exported "
-                                     "from to have them"))
 
     def references(self) -> None:
         """Recorded, metric and plotted variables exist."""

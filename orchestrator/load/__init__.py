@@ -31,6 +31,10 @@ def read_document(path: Path | str) -> tuple[dict, dict, list[Path], list[Proble
         from ..ssp.reader import read_ssp
 
         doc, problems = read_ssp(path)
+        if doc is not None and not any(p.severity == "error" for p in problems):
+            from ..ssp.role_outputs import add_role_outputs
+
+            problems += add_role_outputs(doc, str(path.resolve()))
         return doc, {}, [path.resolve()], problems
     doc, prov, files = read_toml(path)
     return doc, prov, files, []

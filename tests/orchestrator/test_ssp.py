@@ -115,8 +115,14 @@ def test_validate_accepts_the_exported_package(tmp_path, fmu_dir):
     problems, system = v.problems, v.system
     assert system is not None and not [p for p in problems if p.severity == "error"]
     assert system.components["fault_effectiveness_p"].feedthrough
-    said = [p.message for p in problems if p.severity == "warning" and "no [metrics] and no [[plots]]" in p.message]
-    assert said and "draws no figure" in said[0]  # a run of the package says what it will not write
+    # SSP has no place for metrics or plots: they come from the roles the components fit, and it says so
+    said = [p.message for p in problems if p.severity == "warning" and "SSP 1.0 has no place for metrics" in p.message]
+    assert len(said) == 1
+    assert "plant = 'plant'" in said[0] and "attitude_controller = 'attitude'" in said[0] and "skipped" not in said[0]
+    sc = system.scenario
+    assert sc.metrics.fitness[0].pairs == {a: (f"attitude.{a}_ref", f"plant.{a}") for a in "pqr"}
+    assert sc.metrics.fitness[0].window == (15.0, 25.0)
+    assert [p.file for p in sc.plots] == ["rates.png", "positions.png", "estimates.png"]
 
 
 def test_multi_rate_component_gets_a_step_size_hint(tmp_path, fmu_dir):
@@ -198,3 +204,24 @@ def test_cli_export_ssp_refuses_a_stuck_fault(tmp_path, fmu_dir, capsys):
     assert main(["export-ssp", str(sc), str(tmp_path / "x.ssp"), "--fmu-dir", str(fmu_dir)]) == 2
     err = capsys.readouterr().err
     assert "fault 'stuck@plant.tau_p' is of type 'stuck'" in err and not (tmp_path / "x.ssp").exists()
+
+
+def test_a_package_whose_components_fit_no_role_says_what_its_run_skips(write_scenario, tmp_path):
+    from uavcosim.api import check_scenario, export_ssp
+
+    sc = write_scenario("""
+        connections = ["s.y -> a.u"]
+        [simulation]
+        stop_time = 0.05
+        step = 0.01
+        [components.s]
+        fmu = "{Source}"
+        [components.a]
+        fmu = "{Copy}"
+        """)
+    export_ssp(sc, tmp_path / "toy.ssp")
+    v = check_scenario(tmp_path / "toy.ssp")
+    said = [p.message for p in v.problems if "SSP 1.0 has no place for metrics" in p.message]
+    assert len(said) == 1 and "fit (none): nothing; skipped: rate fitness and errors" in said[0], said
+    assert "position tracking (needs a trajectory and a plant)" in said[0]
+    assert not v.scenario.plots and not v.scenario.metrics.fitness

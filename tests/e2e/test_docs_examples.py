@@ -28,7 +28,7 @@ import pytest
 from _e2e import ROOT
 
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-PROGRAMS = ("uavcosim", "python", "python3", "pip", "pytest", "dask", "ssh", "mavproxy.py")
+PROGRAMS = ("uavcosim", "python", "python3", "pip", "pytest", "dask", "ssh", "mavproxy.py", "apt-get", "sudo")
 SUBCOMMANDS = ("build", "run", "validate", "info", "check", "export-ssp", "report", "campaign")
 EXAMPLE_CAMPAIGN = "scenarios/campaigns/example.toml"  # where docs/campaigns.md says to save its example
 
@@ -40,6 +40,8 @@ REPLACED: dict[str, tuple[str | None, str]] = {
          "as written (test_the_readme_main_job_prints_the_numbers_the_readme_gives compares its output)"),
     "python3 -m venv .venv && . .venv/bin/activate && pip install -q -e '.[test,external]' && pytest -q":
         (None, "the test suite itself: .ci/run runs exactly this command"),
+    "apt-get install -y libtbb12":
+        (None, "a system package: .ci/run installs it when missing (the external-engine tests need it)"),
     "pip install .[external]":
         (None, "installed by .ci/run (pip install -e '.[test,external]') before these tests"),
     "uavcosim report --out results/report":
@@ -179,7 +181,7 @@ def test_synopses_name_only_options_the_commands_accept():
     helps: dict[str, str] = {}
     checked = 0
     for doc in DOCS:
-        for line, kind, text in code_blocks(doc):
+        for line, _kind, text in code_blocks(doc):
             for command in command_lines(text):
                 if command in REPLACED or not is_synopsis(command) or not command.startswith("uavcosim "):
                     continue

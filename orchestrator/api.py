@@ -14,6 +14,7 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 """
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -127,6 +128,22 @@ def validate(path_or_scenario: Path | str | Scenario, **kw) -> list[Problem]:
     return v.problems + ([Problem("warning", w) for w in v.plan.warnings] if v.plan is not None else [])
 
 
+def check_fmu_dir_option(fmu_dir) -> None:
+    """A folder of built FMUs the user named (``--fmu-dir``, or ``UAVCOSIM_FMU_DIR``) must exist;
+    only the default, ``build/fmus``, is created (and filled by the builder) when missing, as a
+    first ``uavcosim run`` in a fresh checkout needs. Why: a named folder that does not exist is
+    far more often a typo or another machine's path than a wish to rebuild every component
+    into a new folder, which costs a minute and hides the mistake. InputError otherwise."""
+    from .model import DEFAULT_FMU_DIR
+
+    d = resolve_fmu_dir(fmu_dir)
+    if d.exists() or d.resolve() == DEFAULT_FMU_DIR.resolve():  # the default, also when named
+        return
+    named = f"--fmu-dir {fmu_dir}" if fmu_dir else f"UAVCOSIM_FMU_DIR={d}"
+    raise InputError(f"{named}: no such folder; expected the folder of the built FMUs (`uavcosim build --out {d}` "
+                     f"makes one; without --fmu-dir or UAVCOSIM_FMU_DIR, {DEFAULT_FMU_DIR} is created as needed)")
+
+
 def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -> None:
     """Let ``builder`` build the scenario's bare-named components, then insist that each exists."""
     fmu_dir = resolve_fmu_dir(fmu_dir)
@@ -145,10 +162,15 @@ def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -
         )
 
 
-def check_out_dir(out: Path) -> None:
-    """The output folder is a folder we can write (or can be created), before anything runs."""
+def check_out_dir(out: Path, files: Iterable[str] = ()) -> None:
+    """The output folder is a folder we can write (or can be created), and none of the run's
+    ``files`` in it is a folder (the run replaces them), before anything runs."""
     import os
 
+    for name in files:
+        if (out / name).is_dir():
+            raise InputError(f"--out {out}: {out / name} is a folder; the run writes a file of that name there "
+                             "(move the folder away, or choose another --out)")
     for p in (out, *out.parents):
         if p.exists():
             if not p.is_dir():
@@ -182,7 +204,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
                  results_csv: bool = True, observer=None, command: Sequence[str] | None = None,
-                 warnings: Iterable[str] | None = None) -> RunResult:
+                 warnings: Iterable[str] | None = None, on_abandon: Callable[[RunResult], int] | None = None) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
@@ -194,13 +216,20 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
     expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
     ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it);
-    ``observer``: something with ``bind(system, layout, faults) -> observe(k, t, sig)``, called once
-    per macro step with the values row k records (the live view's :class:`uavcosim.live.LiveFeed`).
+    ``observer``: something with ``hook(system, layout, sig, faults)`` returning a step hook
+    (engine/ticks.py), run after pacing and telemetry (the live view's :class:`uavcosim.live.LiveFeed`).
 
     metrics.json records how the run was asked for: ``command`` (the exact command line, e.g. the
     CLI's argv), ``overrides`` (``scenario.overrides``: what was set on top of the file as it was loaded)
     and, in ``warnings``, the warnings given (what the caller printed before the run; default: the
     checks of the scenario against its FMUs) followed by the run's own.
+
+    An FMU call in this process that does not return, when a signal came (a grace period of
+    ``engine.watchdog.GRACE`` s) or beyond ``[simulation] step_timeout``, cannot be abandoned: the
+    watchdog writes every output as for a run that ended there (status ``interrupted`` or
+    ``failed``, naming the component and the call), releases the folder, calls
+    ``on_abandon(result)`` (in its own thread; default: the message on stderr) and ends the
+    process with the code it returns (default 128 + N for signal N, else 1).
 
     ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
     written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
@@ -211,24 +240,26 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     from . import run_outputs
     from .engine import Execution
     from .engine.checkpoint import prepare
-    from .folder_lock import FolderLock
+    from .folder_lock import LOCK_FILE, FolderLock
     from .interrupts import deferred
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
     out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
-    check_out_dir(out)
+    check_out_dir(out, run_outputs.files(sc) + [LOCK_FILE])
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir)
     checkpoints = prepare(system, out, save_state_at, resume_from)
-    execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer)
-    if results_csv:
-        raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
+    lock = FolderLock(out)
     asked = {"command": list(command) if command is not None else None,
              "overrides": list(sc.overrides),
              "warnings": [_bare(p) for p in system.problems if p.severity == "warning"] if warnings is None else list(warnings)}
-    with FolderLock(out):  # one run per folder: a second one is refused (InputError) before touching it
+    execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer,
+                          on_abandon=_when_abandoned(out, system, plots, asked, lock, on_abandon))
+    if results_csv:
+        raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
+    with lock:  # one run per folder: a second one is refused (InputError) before touching it
         run_outputs.prepare(out, sc)
         try:
             res = execution.run()
@@ -242,6 +273,31 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
             if res.store is not None:  # later reads of res.execution go to results.csv
                 res.store.remove()
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
+
+
+def _when_abandoned(out: Path, system, plots: bool, asked: dict[str, Any], lock,
+                    on_abandon: Callable[[RunResult], int] | None) -> Callable[[Any], int]:
+    """What :func:`run_scenario`'s watchdog does with the result of a run whose FMU call did not
+    return (in the watchdog's thread, the run's own hanging): every output written, the folder
+    released, then ``on_abandon(result)`` or the message on stderr; returns the exit code."""
+    from . import interrupts, run_outputs
+    from .interrupts import deferred
+
+    def abandoned(res) -> int:
+        try:
+            with deferred():
+                doc = run_outputs.finish(out, system, res, plots=plots, asked=asked)
+        finally:
+            if res.store is not None:
+                res.store.remove()
+            lock.release()
+        result = RunResult(res.status, res.message, doc, res.wall_time, out, res)
+        if on_abandon is not None:
+            return on_abandon(result)
+        print(f"uavcosim: {res.message}", file=sys.stderr)
+        return 128 + interrupts.STOP.signum if res.status == "interrupted" and interrupts.STOP.signum else 1
+
+    return abandoned
 
 
 def _bare(problem) -> str:

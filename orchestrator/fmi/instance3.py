@@ -113,12 +113,14 @@ class Instance3(Instance):
         self.c_obj = ctypes.c_void_p(self.c)
         self._elements = dict(getattr(cm, "elements", {}))  # stand-in vr -> (array vr, index, count)
         self._array_values = _array_starts(cm)  # array vr -> [values last set]
-        self.raw_set_real = self.bare_set_real = self._scalars("fmi3SetFloat64")
-        self.raw_get_real = self.bare_get_real = self._scalars("fmi3GetFloat64")
+        self.raw_set_real = self.bare_set_real = self.scalars("fmi3SetFloat64")
+        self.raw_get_real = self.bare_get_real = self.scalars("fmi3GetFloat64")
         self.bare_do_step = self._do_step()
 
-    def _scalars(self, name: str):
-        """An FMI 3.0 get/set of scalars with the FMI 2.0 signature (nValues = number of references)."""
+    def scalars(self, name: str):
+        """An FMI 3.0 get/set of scalars with the FMI 2.0 signature (nValues = number of references);
+        array elements among the references take the whole-array path. Every typed entry point of the
+        engine comes from here (an isolated instance forwards this one method to its worker)."""
         bare = self.bare(name)
 
         def call(c, vr, n, buf):
@@ -192,8 +194,11 @@ class Instance3(Instance):
             if event.value:
                 raise self.fail(f"fmi3DoStep(t = {t:.9g}, h = {h_c.value:g}) asked for event handling (eventHandlingNeeded = true); "
                                 "uavcosim does not use event mode (instantiated with eventModeUsed = false)", None, t)
+            # the step is complete (only an early return stops short): the FMU reached t + h
+            reached = t + h_c.value
             raise Terminated(f"component '{self.name}' ({self.cm.path.name}) ended the simulation: fmi3DoStep(t = {t:.9g}, "
-                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {t:.9g} s", self.name, t)
+                             f"h = {h_c.value:g}) returned terminateSimulation = true; the run ends at t = {reached:.9g} s",
+                             self.name, reached)
 
         return do_step
 
@@ -206,7 +211,7 @@ class Instance3(Instance):
             idx = [i for i, v in enumerate(variables) if v.type == type_]
             if idx:
                 buf = (ctype * len(idx))()
-                fn = self._scalars(f"fmi3{direction.capitalize()}{type_}")
+                fn = self.scalars(f"fmi3{direction.capitalize()}{type_}")
                 out.append((fn, (ctypes.c_uint * len(idx))(*[variables[i].vr for i in idx]), ctypes.c_size_t(len(idx)),
                             buf, np.ctypeslib.as_array(buf), base + idx[0], base + idx[-1] + 1))
         return out

@@ -61,6 +61,15 @@ REPLACED: dict[str, tuple[str | None, str]] = {
         (None, "another machine: tests/campaign/test_cluster.py"),
     "uavcosim campaign scenarios/campaigns/fault_envelope.toml --scheduler tcp://SCHEDULER:8786":
         (None, "another machine: tests/campaign/test_cluster.py runs a campaign with --scheduler on loopback"),
+    "uavcosim run scenarios/paper/nas_nominal.toml --realtime":
+        ("uavcosim run scenarios/paper/nas_nominal.toml --realtime --stop-time 1 --no-plots",
+         "30 s of wall time by design; the same pacing for 1 s (tests/e2e/test_realtime_runs.py checks paced runs' timing)"),
+    "uavcosim run scenarios/paper/nas_nominal.toml --realtime --mavlink udpout:127.0.0.1:14550":
+        ("uavcosim run scenarios/paper/nas_nominal.toml --realtime --mavlink udpout:127.0.0.1:14550 --stop-time 1 --no-plots",
+         "30 s of wall time by design; the same paced telemetry for 1 s (tests/e2e/test_mavlink_stream.py has a ground station receive it)"),
+    "mavproxy.py --master=udpin:127.0.0.1:14550":
+        (None, "a ground station that listens until it is stopped: tests/e2e/test_mavlink_stream.py starts it with "
+               "--daemon --non-interactive --logfile and checks its log against results.csv"),
     "uavcosim run scenarios/paper/nas_nominal_fine.toml --live":
         ("uavcosim run scenarios/paper/nas_nominal_fine.toml --live 0 --stop-time 0.05 --no-plots",
          "the fine-step run takes minutes and port 5006 may be taken by another test; "

@@ -69,8 +69,8 @@ def test_the_live_page_advances_while_the_run_goes_and_loads_nothing_from_outsid
             assert changed > 500, f"only {changed} pixels differ between the screenshots 3 s apart"
             proc.send_signal(signal.SIGINT)
             assert proc.wait(120) == 130, log.read()
-            t_live = np.array(browser.evaluate(f"Array.from({SOURCE}.t)"))
-            x_live = np.array(browser.evaluate(f"Array.from({SOURCE}.v_plant_x)"))
+            # both columns in one evaluation: the page's last batch may arrive between two
+            t_live, x_live = map(np.array, browser.evaluate(f"[Array.from({SOURCE}.t), Array.from({SOURCE}.v_plant_x)]"))
             browser.call("Runtime.evaluate", expression="1")  # reads the request events still queued
             requests = list(browser.requests)
     finally:

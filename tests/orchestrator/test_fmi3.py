@@ -224,11 +224,13 @@ def test_terminate_simulation_ends_the_run_as_terminated_with_exit_0(scenario, t
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["status"] == "terminated"
     assert "component 'term' (Terminate3.fmu) ended the simulation" in doc["message"]
-    assert "terminateSimulation = true; the run ends at t = 0.02 s" in doc["message"]
+    assert "fmi3DoStep(t = 0.02, h = 0.005) returned terminateSimulation = true; the run ends at t = 0.025 s" in doc["message"]
     with open(out / "results.csv") as f:
         rows = [row for row in csv.reader(f) if row and not row[0].startswith("#")]
-    # the one convention of errors.Terminated (FMI 2.0 too): every row up to t_k, the last at t_k
-    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015, 0.02]
+    # the one convention of errors.Terminated (FMI 2.0 too): every row up to t_k, then the row at the
+    # time the component reached (its step is complete: t_k + h), as fmpy keeps it
+    assert [float(row[0]) for row in rows[1:]] == [0.0, 0.005, 0.01, 0.015, 0.02, 0.025]
+    assert doc["simulated_time_s"] == 0.025
     assert not (out / "INCOMPLETE").exists()  # a normal end
     assert "terminated" in capsys.readouterr().out
 
@@ -240,7 +242,7 @@ def test_validate_suggests_the_fmi3_variable_meant_and_explains_arrays(scenario)
     assert any("connections[1]" in m and "variable 'f64_array_in' is an array (Float64[3]); address its elements, "
                "'f64_array_in[1]' .. 'f64_array_in[3]' (1-based), not the array (no element 'f64_array_in[4]')" in m for m in found), found
     assert any("record.add[0]" in m and "'f64_array_out' is an array (Float64[3]); address its elements" in m for m in found), found
-    assert main(["validate", str(path)]) == 1
+    assert main(["validate", str(path)]) == 2
 
 
 def test_array_elements_are_addressable_in_connections_faults_records_and_set(scenario):
@@ -298,8 +300,51 @@ def test_info_check_and_export_ssp_accept_or_explain_fmi3(scenario, zoo3, tmp_pa
         api.export_ssp(path, tmp_path / "x.ssp")
 
 
-def test_an_fmi3_component_with_process_isolation_is_refused_before_running(scenario):
-    path = src_p3(scenario, ["src.y -> p3.f64_in"], 'isolation = "process"\n')
-    found = messages(path)
-    assert any(m.startswith("error") and "components.p3.isolation" in m and "is an FMI 3.0 FMU" in m
-               and "FMI 2.0 components only" in m for m in found), found
+def run_both(path, overrides=()):
+    """The run in process and with every component isolated (``run --isolation process``)."""
+    out = []
+    for mode in ("none", "process"):
+        sc = api.load_scenario(path, overrides=overrides)
+        sc.force_isolation(mode)
+        out.append(Execution(load_system(sc), None).run())
+    return out
+
+
+ISOLATED_CASES = {  # (scenario builder, overrides, expected status): every FMI 3.0 path of the engine
+    "every type": (lambda sc: sc(TYPES_SCENARIO), (), "complete"),
+    "array elements": (lambda sc: src_p3(sc, ["src.y -> p3.f64_array_in[2]"], '[[faults]]\ntype = "gain"\n'
+                                         'target = "src.y -> p3.f64_array_in[2]"\nk = 2.0\n[record]\n'
+                                         'add = ["p3.f64_array_out[1]", "p3.f64_array_out[2]", "p3.f64_array_out[3]"]\n'),
+                       ["p3.f64_array_in[3]=7.5"], "complete"),
+    "string, binary, 64-bit start values": (lambda sc: sc('[simulation]\nstop_time = 0.01\ndivergence_bound = 1e30\n'
+                                                          '[components.p3]\nfmu = "{Passthrough3}"\n'),
+                                            ['p3.label="hello"', 'p3.blob="ff01"', "p3.i8_in=-5", "p3.u64_in=18446744073709551615"],
+                                            "complete"),
+    "failing fmi3DoStep": (lambda sc: src_p3(sc, ["src.y -> p3.f64_in"], "parameters = { fail_at = 0.02 }\n"), (), "failed"),
+    "integer out of range": (lambda sc: src_p3(sc, ["a.n -> p3.i8_in"], '[components.a]\nfmu = "{IntBool}"\n'),
+                             ["simulation.stop_time=1.0"], "failed"),
+    "terminateSimulation": (lambda sc: torque(sc, "Terminate3", "term", "T = 0.02"), (), "terminated"),
+    "early return": (lambda sc: torque(sc, "EarlyReturn3", "er", "early_at = 0.02, ignore_permission = true"), (), "failed"),
+    "event mode required": (lambda sc: torque(sc, "EventMode3", "ev"), (), "failed"),
+    "PositionPD_slx3": (lambda sc: sc('[simulation]\nstop_time = 0.5\nstep = 0.005\n[components.pd]\nfmu = "{PositionPD_slx3}"\n'
+                                      'start = { "ref.pos[3]" = 1.0, "meas.vel[3]" = -0.25 }\n'), (), "complete"),
+}
+
+
+@pytest.mark.parametrize("case", ISOLATED_CASES)
+def test_an_isolated_fmi3_component_runs_as_in_process_bit_for_bit(scenario, case):
+    build, overrides, status = ISOLATED_CASES[case]
+    inproc, iso = run_both(build(scenario), overrides)
+    assert inproc.status == iso.status == status, (inproc.message, iso.message)
+    assert iso.message == inproc.message  # the same FMI 3.0 call names, time and FMU log
+    assert iso.columns == inproc.columns and iso.steps_done == inproc.steps_done
+    assert np.array_equal(iso.data, inproc.data)
+    assert "fmi2" not in (iso.message or ""), iso.message  # FMI 3.0 calls are named as such
+
+
+def test_once_per_process_fmi3_fmus_run_side_by_side_when_one_is_isolated(scenario):
+    two = TORQUE.replace("{name}", "one").replace("{{fmu}}", "{OncePerProcess3}") + '[components.two]\nfmu = "{OncePerProcess3}"\n'
+    assert any('declares canBeInstantiatedOnlyOncePerProcess="true"' in m for m in messages(scenario(two)))
+    r = run(scenario(two + 'isolation = "process"\n', "iso.toml"))
+    assert r.status == "complete", r.message
+    assert r.steps_done == 10 and np.array_equal(r.column("one.tau_p")[:-1], r.column("src.y")[:-1])  # passed through

@@ -78,7 +78,8 @@ def kinds(problems, severity=None):
 
 
 def test_roles_are_the_declared_contracts():
-    assert available_roles() == ["attitude_controller", "plant", "position_controller", "trajectory"]
+    assert available_roles() == ["attitude_controller", "motor_mixer", "plant", "position_controller", "state_estimator",
+                                 "trajectory"]
     plant = load_role("plant")
     assert [(v.name, v.unit) for v in plant.inputs] == [
         ("thrust", "N"), ("tau_p", "N.m"), ("tau_q", "N.m"), ("tau_r", "N.m")]
@@ -318,7 +319,7 @@ def test_fixed_step_without_default_experiment_step(variant):
 def test_once_per_process(variant):
     fmu = variant(replace('canBeInstantiatedOnlyOncePerProcess="false"', 'canBeInstantiatedOnlyOncePerProcess="true"'))
     p = only(check_fmu(fmu, "position_controller", mapping=C_MAP, units=C_UNITS), "once-per-process", "warning")
-    assert "two instances" in p.message
+    assert "two instances" in p.message and 'isolation = "process"' in p.message  # the way that works
 
 
 def test_needs_execution_tool(variant):

@@ -37,6 +37,14 @@ def test_variable_typo_names_file_entry_and_suggestion(write_scenario):
     assert any("input 'u' is not connected" in w for w in warns)
 
 
+def test_an_unconnected_input_keeps_the_start_value_the_scenario_sets(write_scenario):
+    p = write_scenario(GOOD.replace('"s.y -> a.u"', '"s.y -> a.uu"'))
+    _, warns = errors(p)
+    assert any("input 'u' is not connected; it keeps the FMU's start value (0)" in w for w in warns), warns
+    _, warns = errors(write_scenario(GOOD.replace('"s.y -> a.u"', '"s.y -> a.uu"').replace("gain = 2.0 }", "gain = 2.0 }\nstart = { u = 2.5 }")))
+    assert any("input 'u' is not connected; it keeps the start value the scenario sets (2.5)" in w for w in warns), warns
+
+
 def test_parameter_typo(write_scenario):
     errs, _ = errors(write_scenario(GOOD.replace("gain = 2.0", "gian = 2.0")))
     assert any("components.a.parameters.gian" in e and "did you mean 'gain'" in e for e in errs), errs
@@ -128,7 +136,7 @@ def test_validate_cli_prints_all_problems(write_scenario, capsys):
     p = write_scenario(GOOD.replace('"s.y -> a.u"', '"s.yy -> a.u"').replace("gain = 2.0", "gian = 2.0"))
     rc = main(["validate", str(p)])
     out = capsys.readouterr().out
-    assert rc == 1
+    assert rc == 2  # bad input, as `run` says it
     assert "did you mean 'y'" in out and "did you mean 'gain'" in out and "2 error(s)" in out
 
 
@@ -156,10 +164,10 @@ def test_validate_several_files(write_scenario, tmp_path, capsys):
     bad.write_text("[simulation\n")
     rc = main(["validate", str(good), str(bad)])
     out = capsys.readouterr().out
-    assert rc == 1 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
+    assert rc == 2 and f"== {good}" in out and "not valid TOML" in out and "good.toml: 0 error(s)" in out
 
 
-def test_times_outside_the_run_are_warnings(write_scenario):
+def test_times_outside_the_run_its_file_sets_are_errors_and_clipped_ones_warnings(write_scenario):
     p = write_scenario(GOOD + """
 [[faults]]
 target = "b.u"
@@ -170,9 +178,12 @@ window = [0.05, 0.2]
 pairs = { y = ["a.y", "b.y"] }
 """)
     errs, warns = errors(p)
-    assert errs == []
-    assert any("faults[0].start" in w and "outside the run" in w for w in warns), warns
-    assert any("metrics.fitness[0]" in w and "not inside the run" in w for w in warns), warns
+    # the fault never acts in the run its own file sets: an error; the window is only clipped: a warning
+    assert any("faults[0].start: t = 0.5 s is after the stop time: the fault would never act in the run [0, 0.1] s" in e
+               for e in errs), errs
+    assert any("metrics.fitness[0]" in w and "is not inside the run [0, 0.1] s: only its part [0.05, 0.1] s" in w for w in warns), warns
+    errs, warns = errors(p, stop_time=0.4)  # shortened from outside the file: the same fault is a warning
+    assert errs == [] and any("faults[0].start" in w and "(--stop-time sets that bound: a shortened run)" in w for w in warns), warns
 
 
 DELAYED = GOOD.replace('[components.a]', '''[[faults]]
@@ -191,7 +202,7 @@ def test_fault_delay_is_checked_against_an_overridden_step_as_against_the_files(
     want = "faults[0].delay: delay 0.015 s is not an integer multiple of the macro step 0.01 s"
     errs_file, errs_override = errors(in_file)[0], errors(base, step=0.01)[0]
     assert [e.split(": ", 1)[1] for e in errs_file] == [e.split(": ", 1)[1] for e in errs_override] == [want]
-    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 1
+    assert main(["validate", str(base), "--step", "0.01", "--no-build"]) == 2
 
 
 def test_delay_fault_never_rounds_a_delay_to_whole_samples():

@@ -15,7 +15,7 @@ the library never imports ``uavcosim_fmus``; the CLI passes
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -203,7 +203,8 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
                  overrides: Overrides = (), save_state_at: Iterable[float] = (),
                  resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True, on_abandon: Callable[[RunResult], int] | None = None,
+                 results_csv: bool = True, observer=None, command: Sequence[str] | None = None,
+                 warnings: Iterable[str] | None = None, on_abandon: Callable[[RunResult], int] | None = None,
                  initialisation_probe: bool = True) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
     ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
@@ -215,7 +216,14 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
     ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
     expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
-    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it).
+    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it);
+    ``observer``: something with ``hook(system, layout, sig, faults)`` returning a step hook
+    (engine/ticks.py), run after pacing and telemetry (the live view's :class:`uavcosim.live.LiveFeed`).
+
+    metrics.json records how the run was asked for: ``command`` (the exact command line, e.g. the
+    CLI's argv), ``overrides`` (``scenario.overrides``: what was set on top of the file as it was loaded)
+    and, in ``warnings``, the warnings given (what the caller printed before the run; default: the
+    checks of the scenario against its FMUs) followed by the run's own.
     ``initialisation_probe=False`` skips initialising our components in throw-away processes before
     the run (system.check_system): a campaign has probed each kind of point once while preparing, and
     a point whose values a component refuses then ends ``failed`` at initialisation, naming why.
@@ -233,7 +241,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     before anything is instantiated (InputError naming the component, the time or what differs).
     A run with checkpoints keeps its rows in memory (a checkpoint holds them all); others with an
     ``out_dir`` keep only the columns metrics and plots need (engine/observers.ColumnStore)."""
-    from . import interrupts, run_outputs
+    from . import run_outputs
     from .engine import Execution
     from .engine.checkpoint import prepare
     from .folder_lock import LOCK_FILE, FolderLock
@@ -247,23 +255,12 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     system = load_system(sc, fmu_dir, initialisation_probe=initialisation_probe)
     checkpoints = prepare(system, out, save_state_at, resume_from)
     lock = FolderLock(out)
-
-    def abandoned(res) -> int:  # the watchdog's thread: the run's own thread hangs in an FMU call
-        try:
-            with deferred():
-                doc = run_outputs.finish(out, system, res, plots=plots)
-        finally:
-            if res.store is not None:
-                res.store.remove()
-            lock.release()
-        result = RunResult(res.status, res.message, doc, res.wall_time, out, res)
-        if on_abandon is not None:
-            return on_abandon(result)
-        print(f"uavcosim: {res.message}", file=sys.stderr)
-        return 128 + interrupts.STOP.signum if res.status == "interrupted" and interrupts.STOP.signum else 1
-
+    asked = {"command": list(command) if command is not None else None,
+             "overrides": list(sc.overrides),
+             "warnings": [_bare(p) for p in system.problems if p.severity == "warning"] if warnings is None else list(warnings)}
     execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, on_abandon=abandoned)
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer,
+                          on_abandon=_when_abandoned(out, system, plots, asked, lock, on_abandon))
     if results_csv:
         raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
     with lock:  # one run per folder: a second one is refused (InputError) before touching it
@@ -275,11 +272,41 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
             raise
         try:
             with deferred():  # a signal now waits until every output is written
-                doc = run_outputs.finish(out, system, res, plots=plots)
+                doc = run_outputs.finish(out, system, res, plots=plots, asked=asked)
         finally:
             if res.store is not None:  # later reads of res.execution go to results.csv
                 res.store.remove()
     return RunResult(res.status, res.message, doc, res.wall_time, out, res)
+
+
+def _when_abandoned(out: Path, system, plots: bool, asked: dict[str, Any], lock,
+                    on_abandon: Callable[[RunResult], int] | None) -> Callable[[Any], int]:
+    """What :func:`run_scenario`'s watchdog does with the result of a run whose FMU call did not
+    return (in the watchdog's thread, the run's own hanging): every output written, the folder
+    released, then ``on_abandon(result)`` or the message on stderr; returns the exit code."""
+    from . import interrupts, run_outputs
+    from .interrupts import deferred
+
+    def abandoned(res) -> int:
+        try:
+            with deferred():
+                doc = run_outputs.finish(out, system, res, plots=plots, asked=asked)
+        finally:
+            if res.store is not None:
+                res.store.remove()
+            lock.release()
+        result = RunResult(res.status, res.message, doc, res.wall_time, out, res)
+        if on_abandon is not None:
+            return on_abandon(result)
+        print(f"uavcosim: {res.message}", file=sys.stderr)
+        return 128 + interrupts.STOP.signum if res.status == "interrupted" and interrupts.STOP.signum else 1
+
+    return abandoned
+
+
+def _bare(problem) -> str:
+    """A warning as metrics.json keeps it: its text, without the 'warning: ' severity tag."""
+    return str(problem).removeprefix("warning: ")
 
 
 def read_checkpoint(path: Path | str) -> dict[str, Any]:

@@ -10,6 +10,7 @@ import argparse
 import shlex
 import shutil
 import sys
+import time
 from pathlib import Path
 
 from .errors import InputError, RunError
@@ -63,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_paper(manifest: dict, manifest_path: Path, settings: list[str], out: Path, args: argparse.Namespace) -> None:
     exps = report.experiments(manifest, manifest_path.parent, settings)
+    t0 = time.perf_counter()
     if args.reuse:
         results = report.reuse_runs(exps, out / "runs")
     else:
@@ -75,7 +77,8 @@ def _run_paper(manifest: dict, manifest_path: Path, settings: list[str], out: Pa
         src = r.out_dir / "metrics.json"
         if src.is_file():
             shutil.copyfile(src, metrics_dir / f"{r.experiment.name}.json")
-    path = report.write_report(manifest, results, out, command=_command(args), step=args.step)
+    took = None if args.reuse else (time.perf_counter() - t0, args.jobs)  # a re-render reports the runs' own times only
+    path = report.write_report(manifest, results, out, command=_command(args), step=args.step, took=took)
     print(f"report: {path}", file=sys.stderr)
     failed = [r.experiment.name for r in results if r.status != "complete"]
     if len(failed) == len(results):

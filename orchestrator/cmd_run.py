@@ -21,6 +21,7 @@ from .model import COUPLINGS, ISOLATIONS, parse_mavlink_url
 from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
+LIVE_PORT = 5006  # Bokeh's own default port
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -50,9 +51,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mavlink", type=_mavlink_arg, metavar="udpout:HOST:PORT",
                    help="send MAVLink telemetry (HEARTBEAT, ATTITUDE, LOCAL_POSITION_NED, estimates as "
                         "NAMED_VALUE_FLOAT) to a ground station there; overrides mavlink.url (docs/live.md)")
+    p.add_argument("--live", nargs="?", type=int, const=LIVE_PORT, metavar="PORT",
+                   help=f"serve live plots of the run's [[plots]] at http://127.0.0.1:PORT/ while it goes (default port "
+                        f"{LIVE_PORT}; 0: a free one); on a terminal the page stays until Enter (docs/live.md)")
     p.add_argument("--resume-from", metavar="CHECKPOINT",
                    help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
                         "(results.csv and metrics cover the whole run)")
+
+
+def _open_live(system, port: int | None):
+    """The live view (``--live``), its address printed before the run starts."""
+    if port is None:
+        return None
+    from .live import open_live_view
+
+    live = open_live_view(system, port)
+    print(f"uavcosim run: live view at {live.url}", file=sys.stderr, flush=True)
+    return live
+
+
+def _linger(live) -> None:
+    """On a terminal the page stays until Enter, so a fast run can be looked at; elsewhere
+    (scripts, tests) the server stops with the command."""
+    try:
+        if sys.stdin is not None and sys.stdin.isatty():
+            input(f"uavcosim run: the live view stays at {live.url}; press Enter to close it ")
+    except EOFError:
+        pass
+    finally:
+        live.close()
 
 
 def _times(text: str) -> list[float]:
@@ -122,7 +149,7 @@ def summary(data: dict, out_dir: Path) -> str:
                 rows.append((f"final {k}", _fmt(v)))
             continue
         for k, v in vals.items():
-            if k in ("window", "samples"):
+            if k in ("window", "samples", "error_to_signal"):
                 continue
             if isinstance(v, dict):  # one line per pair: whole run, then the max in each window
                 windows = "".join(f"  [{w['window'][0]:g}, {w['window'][1]:g}] max {_fmt(w['max'])}" for w in v.get("windows", []))
@@ -133,6 +160,7 @@ def summary(data: dict, out_dir: Path) -> str:
         width = max(len(a) for a, _ in rows)
         lines.append("metrics")
         lines += [f"  {a.ljust(width)}  {b}" for a, b in rows]
+    lines += ill_conditioned_notes(m)
     if data.get("profile"):
         p = data["profile"]
         lines.append(f"profile    FMU calls {p['fmu_us_per_step']:.1f} us/step, master overhead {p['overhead_us_per_step']:.1f} us/step")
@@ -148,6 +176,34 @@ def summary(data: dict, out_dir: Path) -> str:
         lines.append(f"checkpoint {path}")
     lines.append(f"output     {out_dir}")
     return "\n".join(lines)
+
+
+def ill_conditioned_notes(metrics: dict) -> list[str]:
+    """A note per Eq 43 column whose signal barely moves against its error (metrics.ILL_CONDITIONED),
+    naming the tracking column with the same pair to read instead (absolute error, well conditioned)."""
+    from .metrics import ILL_CONDITIONED
+
+    notes = []
+    for group, vals in metrics.items():
+        ratios = vals.get("error_to_signal") if isinstance(vals, dict) else None
+        if not isinstance(ratios, dict):
+            continue
+        bad = [k for k, r in ratios.items() if r is not None and r > ILL_CONDITIONED]
+        if not bad:
+            continue
+        w = vals.get("window") or []
+        where = f" over [{w[0]:g}, {w[1]:g}] s" if len(w) == 2 else ""
+        for k in bad:
+            instead = next((f"{g}.{k}" for g, v in metrics.items() if g != group and isinstance(v, dict)
+                            and isinstance(v.get(k), dict) and "rms" in v[k]), None)
+            notes.append(f"note       {group}.{k} = {_fmt(vals.get(k))} % is ill-conditioned: its error is "
+                         f"{ratios[k]:.3g} x the signal's own norm{where} (Eq 43 = 100 (1 - ||ref - {k}|| / ||{k}||); "
+                         f"{k} barely moves), so it says little about tracking"
+                         + (f"; read {instead} (absolute error, rms and max) instead" if instead else ""))
+        good = [k for k in ratios if k not in bad and k != "mean"]
+        notes.append(f"note       {group}.mean averages {', '.join(bad)} in: read "
+                     + (f"{', '.join(f'{group}.{k}' for k in good)} for Eq 43" if good else "the absolute errors"))
+    return notes
 
 
 def realtime_line(r: dict) -> str:
@@ -184,9 +240,13 @@ def run(args) -> int:
     if not quiet:
         for p in v.problems:
             print(f"uavcosim run: {p}", file=sys.stderr)
+    live = _open_live(v.system, args.live)
+    res = None
 
     def abandoned(res) -> int:  # the watchdog's thread, the run's own hanging in an FMU call (api.run_scenario)
         prog.close()
+        if live is not None:  # no lingering: the process ends when this returns
+            live.finished(res.status)
         try:
             return report(res, out, quiet)
         except UavcosimError as exc:
@@ -197,10 +257,17 @@ def run(args) -> int:
         res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
                                plots=not args.no_plots, warn=warn, builder=cli_builder,
                                save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
-                               allow_large_output=args.allow_large_output, on_abandon=abandoned)
+                               allow_large_output=args.allow_large_output, observer=live.feed if live else None,
+                               command=["uavcosim", *getattr(args, "argv", ["run", args.scenario])],
+                               warnings=[str(p).removeprefix("warning: ") for p in v.problems if p.severity == "warning"],
+                               on_abandon=abandoned)
     finally:
         prog.close()
-    return report(res, out, quiet)
+        if live is not None:
+            live.finished(res.status if res is not None else "ended by an error")
+            if res is None:
+                live.close()
+    return report(res, out, quiet, live)
 
 
 def _kept(res, out: Path, what: str = "") -> str:
@@ -211,10 +278,13 @@ def _kept(res, out: Path, what: str = "") -> str:
     return f"results up to t = {t:g} s{what} are in {out}"
 
 
-def report(res, out: Path, quiet: bool) -> int:
-    """The summary and the outcome of a run; its exit code (a failed run raises RunError)."""
+def report(res, out: Path, quiet: bool, live=None) -> int:
+    """The summary and the outcome of a run; its exit code (a failed run raises RunError). ``live``:
+    the run's live view, kept serving after the summary (:func:`_linger`)."""
     if not quiet:
         print(summary(res.metrics, out))
+    if live is not None:
+        _linger(live)
     if res.status == "failed":
         raise RunError(f"{res.message}\n({_kept(res, out)}; metrics.json says status 'failed')")
     if res.status == "terminated":

@@ -119,6 +119,7 @@ class MavlinkHook:
     """The step hook (engine/ticks.py) that sends a row every ``every`` macro steps."""
 
     block = "mavlink"
+    last_row = False  # rows on its own grid only
 
     def __init__(self, system, layout, sig, spec: MavlinkSpec, *, out: UdpOut | None = None, clock=_time.monotonic):
         from pymavlink.dialects.v20 import common as mavlink2  # imported only when telemetry is on (0.2 s)

@@ -253,6 +253,7 @@ class Scenario:
     step_timeout: float | None = None  # s, bound on each call to an isolated component (None: unbounded)
     realtime: float | None = None  # [simulation] realtime: simulated s per wall s (None: as fast as it goes)
     mavlink: MavlinkSpec = field(default_factory=MavlinkSpec)
+    overrides: list[str] = field(default_factory=list)  # as loaded: KEY=VALUE, and --step/--stop-time/--coupling (metrics.json)
 
     def isolation_of(self, component: str) -> str:
         """Where ``component``'s FMU runs: its own ``isolation``, else the [simulation] default."""

@@ -43,10 +43,21 @@ def interrupted(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
     mark_incomplete(out_dir, why)
 
 
-def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
-    """Metrics and plots of a finished run (whatever its status); returns metrics.json's document."""
+def finish(out_dir: Path, system, res, *, plots: bool, asked: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Metrics and plots of a finished run (whatever its status); returns metrics.json's document.
+    ``asked``: ``command``, ``overrides`` and the ``warnings`` said before the run (put before the run's own)."""
     sc = system.scenario
     data = summary_of(sc, res)
+    if asked:
+        import shlex
+
+        command = asked.get("command")
+        data["command"] = shlex.join(command) if command else None  # as typed: copy it to run the same again
+        data["overrides"] = asked.get("overrides", [])
+        # the run's warnings begin with the checks' (engine/execution.py), which ``asked`` says as printed
+        checks = [p.message for p in system.problems if p.severity == "warning"]
+        own = res.warnings[len(checks):] if res.warnings[:len(checks)] == checks else res.warnings
+        data["warnings"] = list(asked.get("warnings", [])) + list(own)
     if res.rows:
         t = res.column("time")
 
@@ -62,7 +73,8 @@ def finish(out_dir: Path, system, res, *, plots: bool) -> dict[str, Any]:
 
             suffix = "" if res.status == "complete" else f" ({res.status} at t = {res.t_end:g} s)"
             try:
-                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events)]
+                units = {v: system.var(v)[1].unit for p in sc.plots for panel in p.panels for v in panel}
+                data["plots"] = [str(p.name) for p in make_plots(sc.plots, t, get, out_dir, suffix, res.fault_events, units)]
             except Exception as exc:
                 data["plots_error"] = f"{type(exc).__name__}: {exc}"
     if res.profile:

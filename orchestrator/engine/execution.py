@@ -117,12 +117,14 @@ class Execution:
     def __init__(self, system: System, out_dir: Path | str | None = None, *, profile: bool = False,
                  progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
                  logging_on: bool = True, background_writer: bool | None = None, keep_rows: bool | None = None,
-                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True,
+                 needed_columns: list[str] | None = None, checkpoints=None, results_csv: bool = True, observer=None,
                  on_abandon: Callable[[ExecutionResult], int] | None = None):
         """``on_abandon(result)``: what to do with the result of a run whose FMU call in this process
         did not return (a signal's grace period or ``step_timeout`` ran out, engine/watchdog.py),
         called in the watchdog's thread; returns the exit code of the process, which then ends.
-        Default: the message on stderr, exit 1 (128 + N for signal N)."""
+        Default: the message on stderr, exit 1 (128 + N for signal N). ``observer``: the live view's
+        feed (:class:`~uavcosim.live.feed.LiveFeed`), whose ``hook(system, layout, sig, faults)`` is
+        the run's last step hook (engine/ticks.py), or None."""
         self.system = system
         self.on_abandon = on_abandon
         self.sc = system.scenario
@@ -137,6 +139,7 @@ class Execution:
         # campaign that keeps only metrics would pay on the core another worker needs
         self.results_csv = results_csv and self.out_dir is not None
         self.checkpoints = checkpoints  # engine.checkpoint.Checkpointing, or None
+        self.observer = observer  # live.LiveFeed, or None: its hook comes after pacing and telemetry (_make_ticks)
         # rows in memory only without results.csv (unless asked): a long run must not grow in memory;
         # a checkpoint holds every row so far, so a run with checkpoints keeps them
         if keep_rows is None:
@@ -229,8 +232,10 @@ class Execution:
             warnings=list(self.warnings), profile=out.profile, loop_time=out.loop_time, **hooks, **checkpoints,
         )
 
-    def _make_ticks(self, layout, sig: np.ndarray, k0: int) -> Ticks | None:
-        """The loop's hooks this run asks for (engine/ticks.py): pacing first, then telemetry; None if none."""
+    def _make_ticks(self, layout, sig: np.ndarray, k0: int, faults: list) -> Ticks | None:
+        """The loop's hooks this run asks for (engine/ticks.py): pacing first, then telemetry, then
+        the live view (so a paced run's page moves with the wall clock); None if none. ``faults``:
+        the run's instantiated faults (the live view marks their events)."""
         sc, hooks = self.sc, []
         if sc.realtime is not None:
             hooks.append(PacingHook(Pacer(sc.realtime, sc.step)))
@@ -238,16 +243,20 @@ class Execution:
             from ..mavlink import MavlinkHook
 
             hooks.append(MavlinkHook(self.system, layout, sig, sc.mavlink))
+        if self.observer is not None:
+            hooks.append(self.observer.hook(self.system, layout, sig, faults))
         self._ticks = Ticks(hooks, k0) if hooks else None
         return self._ticks
 
     def _hook_reports(self) -> dict[str, Any]:
-        """metrics.json's blocks of the hooks (``realtime``, ``mavlink``) and their warnings; closes them."""
+        """metrics.json's blocks of the hooks (``realtime``, ``mavlink``; none for the live view) and
+        their warnings; closes them."""
         if self._ticks is None:
             return {}
         out: dict[str, Any] = {}
         for hook in self._ticks.hooks:
-            out[hook.block] = hook.report()
+            if hook.block is not None:
+                out[hook.block] = hook.report()
             warning = hook.warning()
             hook.close()
             if warning:
@@ -313,7 +322,7 @@ class Execution:
         if self.checkpoints is not None:  # a resumed run starts at the checkpoint's step, in its state
             k0, save_k, on_save = self.checkpoints.attach(layout, insts, sig, manipulators.faults, recorder)
             state.k_done = k0
-        ticks = self._make_ticks(layout, sig, k0)
+        ticks = self._make_ticks(layout, sig, k0, manipulators.faults)
         bad = ended = None
         try:
             bad = algorithm.run_loop([slots[n] for n in self.plan.order], sig, t0=t0, h=h, n_steps=N, t_stop=tf,
@@ -333,8 +342,8 @@ class Execution:
             if ended is not None:
                 out.t_end = self._row_where_it_ended(state.k_done, ended, slots, sig, recorder, rec_idx, slow_rec)
             bad = recorder.check_and_flush()
-            if ticks is not None and not bad and ticks.due == state.k_done:  # released (and sent) like every row
-                ticks(state.k_done, t_final)
+            if ticks is not None and not bad:  # released (and sent, shown) like every row
+                ticks.last(state.k_done, t_final)
             if self.progress is not None and ended is None:
                 self.progress(N, N)
         else:

@@ -31,6 +31,10 @@ def read_document(path: Path | str) -> tuple[dict, dict, list[Path], list[Proble
         from ..ssp.reader import read_ssp
 
         doc, problems = read_ssp(path)
+        if doc is not None and not any(p.severity == "error" for p in problems):
+            from ..ssp.role_outputs import add_role_outputs
+
+            problems += add_role_outputs(doc, str(path.resolve()))
         return doc, {}, [path.resolve()], problems
     doc, prov, files = read_toml(path)
     return doc, prov, files, []
@@ -45,4 +49,8 @@ def load(path: Path | str, *, overrides: Iterable[str] | Mapping[str, Any] = (),
     problems += apply_overrides(doc, prov, overrides, step=step, stop_time=stop_time, coupling=coupling)
     sc, more = parse_document(doc, Path(path).resolve(), prov, files)
     problems += more
+    if sc is not None:  # what was asked on top of the file, for metrics.json
+        items = overrides.items() if isinstance(overrides, Mapping) else ((o, None) for o in overrides)
+        sc.overrides = [f"{k}={v!r}" if v is not None else str(k) for k, v in items]
+        sc.overrides += [f"{opt}={v!r}" for opt, v in (("--step", step), ("--stop-time", stop_time), ("--coupling", coupling)) if v is not None]
     return (sc if not any(p.severity == "error" for p in problems) else None), problems

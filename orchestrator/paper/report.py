@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..plots import legend_outside
 from ..results import read_results
 
 PARAMS = ("I_R", "k_r", "delta")
@@ -212,12 +213,13 @@ def _plt():
 
 
 COLORS = {"cas": "tab:red", "nas": "tab:blue"}
+ESTIMATE_UNITS = {"I_R": "kg.m2", "k_r": "N.m.s", "delta": "rad/s2"}  # as AttitudeCAS/NAS declare them (docs/interfaces.md)
 
 
 def figure_tracking(series: dict, pairs: list[tuple[str, str, str]], title: str, path: Path, ylabel_unit: str) -> None:
     """Reference vs actual per panel, CAS and NAS overlaid. pairs: (label, ref column, actual column)."""
     plt = _plt()
-    fig, axes = plt.subplots(len(pairs), 1, figsize=(9, 2.3 * len(pairs) + 0.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(pairs), 1, figsize=(11, 2.3 * len(pairs) + 0.8), sharex=True, squeeze=False, layout="constrained")
     for ax, (label, ref, act) in zip(axes[:, 0], pairs):
         for scheme, s in series.items():
             if s is None or not s.has(act):
@@ -228,10 +230,9 @@ def figure_tracking(series: dict, pairs: list[tuple[str, str, str]], title: str,
             ax.plot(s.t, s(act), color=COLORS[scheme], linewidth=1.1, label=f"{label} {scheme.upper()}")
         ax.set_ylabel(f"{label} [{ylabel_unit}]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -241,7 +242,7 @@ def figure_errors(series: dict, title: str, path: Path) -> None:
     plt = _plt()
     rows = [("x", "trajectory.x_ref", "plant.x", "m"), ("y", "trajectory.y_ref", "plant.y", "m"), ("z", "trajectory.z_ref", "plant.z", "m"),
             ("p", "attitude.p_ref", "plant.p", "rad/s"), ("q", "attitude.q_ref", "plant.q", "rad/s"), ("r", "attitude.r_ref", "plant.r", "rad/s")]
-    fig, axes = plt.subplots(3, 2, figsize=(11, 7.5), sharex=True)
+    fig, axes = plt.subplots(3, 2, figsize=(13, 7.5), sharex=True, layout="constrained")
     for k, (label, ref, act, unit) in enumerate(rows):
         ax = axes[k % 3, k // 3]
         for scheme, s in series.items():
@@ -249,11 +250,10 @@ def figure_errors(series: dict, title: str, path: Path) -> None:
                 ax.plot(s.t, s(ref) - s(act), color=COLORS[scheme], linewidth=0.9, label=scheme.upper(), alpha=0.85)
         ax.set_ylabel(f"e_{label} [{unit}]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -262,7 +262,7 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
     """Fig 9: effective (solid) and raw (dotted) estimates against the true values (dashed); the
     y axis shows the settled range (early transients may be clipped)."""
     plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.6), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(11, 7.6), sharex=True, layout="constrained")
     for ax, p in zip(axes, PARAMS):
         for scheme, s in series.items():
             if s is None or not s.has(f"{comp}.{p}_eff"):
@@ -273,15 +273,14 @@ def figure_estimates(series: dict, true_values: dict, title: str, path: Path, co
         ax.axhline(true_values[p], color="k", linestyle="--", linewidth=1.0, label=f"true {p} = {true_values[p]:g}")
         if targets and targets.get(p) is not None and targets[p] != true_values[p]:
             ax.axhline(targets[p], color="tab:green", linestyle="-.", linewidth=1.0, label=f"{p}/lambda = {targets[p]:g}")
-        ax.set_ylabel(p)
+        ax.set_ylabel(f"{p} [{ESTIMATE_UNITS[p]}]")
         _settled_ylim(ax, [s(f"{comp}.{p}_eff") for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
                       [s.t for s in series.values() if s is not None and s.has(f"{comp}.{p}_eff")],
                       [true_values[p]] + ([targets[p]] if targets and targets.get(p) is not None else []))
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_outside(ax)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -305,7 +304,7 @@ def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> N
     (torque the plant got) / (torque the controller commanded), with the scheduled profile."""
     plt = _plt()
     cases = [c for c in series_by_case if c != "nominal"]
-    fig, axes = plt.subplots(len(cases), 1, figsize=(9, 2.6 * len(cases) + 0.6), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(cases), 1, figsize=(11, 2.6 * len(cases) + 0.6), sharex=True, squeeze=False, layout="constrained")
     for ax, case in zip(axes[:, 0], cases):
         s = series_by_case[case]
         sched = manifest["cases"][case]["effectiveness"]
@@ -317,13 +316,12 @@ def figure_fault_profiles(series_by_case: dict, manifest: dict, path: Path) -> N
         ts = [p[0] for p in sched] + [t_end]
         ax.step(ts, [p[1] for p in sched] + [sched[-1][1]], where="post", color="k", linewidth=1.0, label="scheduled effectiveness")
         ax.set_ylim(-0.05, 1.1)
-        ax.set_ylabel("effectiveness")
+        ax.set_ylabel("effectiveness [-] (1 = no fault)")
         ax.set_title(manifest["cases"][case]["title"], fontsize=10)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        legend_outside(ax)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle("Fault profiles (Fig 10)")
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -431,14 +429,25 @@ def _fault_claims(manifest: dict, by: dict, fit, complete) -> list[tuple[str, st
     return out
 
 
-def write_report(manifest: dict, results: list[ExperimentRun], out_dir: Path, *, command: str, step: float | None) -> Path:
+def _took_note(took: tuple[float, int] | None, results: list[ExperimentRun]) -> str:
+    """How long the command ran (None: a --reuse re-render), on what machine, so a reader knows what to expect."""
+    if took is None:
+        return ""
+    seconds, jobs = took
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return (f" It ran {len(results)} experiments, {jobs} at a time, in {seconds / 60:.1f} min of wall time on "
+            f"{os.cpu_count()} cores" + (f" (load average {load:.1f} at the end)" if load is not None else "") + ".")
+
+
+def write_report(manifest: dict, results: list[ExperimentRun], out_dir: Path, *, command: str, step: float | None,
+                 took: tuple[float, int] | None = None) -> Path:
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     lines = [f"# {manifest.get('title', 'Reproduction report')}", ""]
     lines += [f"Generated by `{command}` on {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
               f"{_git_note()}. Every number in the tables is read from the runs' `metrics.json` "
               f"(in `runs/`); the figures are drawn from their `results.csv`. Model, corrections and gain "
-              f"sets: [docs/model.md](../model.md).", ""]
+              f"sets: [docs/model.md](../model.md).{_took_note(took, results)}", ""]
     lines += _runs_section(manifest, results)
     for setting, sdef in manifest["settings"].items():
         rs = [r for r in results if r.experiment.setting == setting]
@@ -598,7 +607,12 @@ def _git_note() -> str:
         rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=5)
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True, timeout=5)
         if rev.returncode == 0:
-            return f" from commit `{rev.stdout.strip()}`" + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+            changed = [line[3:] for line in dirty.stdout.splitlines() if line.strip()]
+            if not changed:
+                return f" from commit `{rev.stdout.strip()}` (a clean tree)"
+            shown = ", ".join(f"`{c}`" for c in changed[:5]) + (f" and {len(changed) - 5} more" if len(changed) > 5 else "")
+            return (f" from commit `{rev.stdout.strip()}` **with uncommitted changes** to {shown}: that commit alone "
+                    f"may not reproduce it")
     except (OSError, subprocess.SubprocessError):
         pass
     return ""

@@ -244,7 +244,7 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     write_tables(m, data, out_dir / "tables")
     data.phases["figures and tables"] = time.perf_counter() - t2
     data.phases["total"] = time.perf_counter() - t0
-    path = write_document(m, data, figs, out_dir, command=command, git_note=_git_note())
+    path = write_document(m, data, figs, out_dir, command=command, git_note=_git_note(out_dir))
     if not reuse:  # timing.json describes the report that ran the campaigns (a --reuse rendering keeps it)
         (out_dir / "timing.json").write_text(json.dumps(data.phases, indent=2) + "\n", encoding="utf-8")
     log(f"flight: report {path} ({data.phases['total']:.0f} s)")

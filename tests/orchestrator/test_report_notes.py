@@ -25,3 +25,18 @@ def test_the_run_time_is_stated_unless_the_report_only_re_renders():
     note = _took_note((1440.0, 2), [object()] * 18)
     assert note.startswith(" It ran 18 experiments, 2 at a time, in 24.0 min of wall time on ")
     assert _took_note(None, []) == ""
+
+
+def test_the_report_rewriting_its_own_checked_in_folder_is_no_change(tmp_path, monkeypatch):
+    _git("init", "-q", cwd=tmp_path)
+    (tmp_path / "report").mkdir()
+    for f in ("a.txt", "report/report.md"):
+        (tmp_path / f).write_text("1")
+    _git("add", ".", cwd=tmp_path)
+    _git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x", cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "report" / "report.md").write_text("2")  # the report being regenerated in place
+    assert _git_note(tmp_path / "report").endswith("(a clean tree)")
+    assert "`report/report.md`" in _git_note()  # without its folder named, it is a change
+    (tmp_path / "a.txt").write_text("2")
+    assert "to `a.txt`:" in _git_note(tmp_path / "report")

@@ -33,6 +33,9 @@ SUBCOMMANDS = ("build", "run", "validate", "info", "check", "export-ssp", "repor
 EXAMPLE_CAMPAIGN = "scenarios/campaigns/example.toml"  # where docs/campaigns.md says to save its example
 
 # command as written -> (what runs instead, or None for nothing; why). Reviewed: keep it short.
+GAIN_STUDY = ("a stage of the flight gain study, 48-400 flights of 30 s (5-10 min each on 2 cores, 270 s of this test "
+              "even when shortened); tests/e2e/test_flight_gains.py loads every point of every stage's file and flies "
+              "the chosen set and the 5 ms set; the campaign command itself is tested in tests/campaign")
 REPLACED: dict[str, tuple[str | None, str]] = {
     "python3 -m venv .venv && . .venv/bin/activate && pip install -q -e . && uavcosim run scenarios/paper/nas_nominal.toml":
         ("uavcosim run scenarios/paper/nas_nominal.toml",
@@ -51,6 +54,22 @@ REPLACED: dict[str, tuple[str | None, str]] = {
         ("uavcosim report --setting sampled --out results/report --reuse", "re-renders the runs the line before made"),
     "uavcosim report --setting sampled":
         (None, "the same runs as the replacement two lines above (another minute of CPU for nothing new)"),
+    "uavcosim campaign scenarios/campaigns/flight_gains_stage1_nas.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_stage1_cas.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_adapt_nas.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_adapt_cas.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_structure.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_fault10.toml --workers 2":
+        (None, GAIN_STUDY),
+    "uavcosim campaign scenarios/campaigns/flight_gains_fault_level.toml --workers 2":
+        (None, GAIN_STUDY),
     "uavcosim report --setting flight":
         (None, "608 flights, about 18 min on 2 cores; tests/e2e/test_flight_report.py runs the same command at --seeds 1 "
                "(24 flights) end to end and checks its tables, replay and figures"),

@@ -119,6 +119,14 @@ def cli_overrides(args) -> list[str]:
     return list(args.set) + extra
 
 
+def _step_response_line(v: dict) -> str:
+    """One step of [[metrics.step_response]]: rise times to each level and the peak time, from the
+    step (s), and the overshoot (% of the step)."""
+    rises = "  ".join(f"rise {k[5:]} % {_fmt(x)} s" for k, x in v.items() if k.startswith("rise_"))
+    return (f"{rises}  peak {_fmt(v.get('peak_time'))} s  overshoot {_fmt(v.get('overshoot'))} %"
+            f"  (step {_fmt(v.get('step'))} at {_fmt(v.get('start'))} s)")
+
+
 def _fmt(v) -> str:
     if v is None:
         return "-"
@@ -151,7 +159,9 @@ def summary(data: dict, out_dir: Path) -> str:
         for k, v in vals.items():
             if k in ("window", "samples", "error_to_signal"):
                 continue
-            if isinstance(v, dict):  # one line per pair: whole run, then the max in each window
+            if isinstance(v, dict) and "peak_time" in v:  # [[metrics.step_response]]: Table 7's figures
+                rows.append((f"{group}.{k}", _step_response_line(v)))
+            elif isinstance(v, dict):  # one line per pair: whole run, then the max in each window
                 windows = "".join(f"  [{w['window'][0]:g}, {w['window'][1]:g}] max {_fmt(w['max'])}" for w in v.get("windows", []))
                 rows.append((f"{group}.{k}", f"rms {_fmt(v.get('rms'))}  max {_fmt(v.get('max'))}" + (f"  |{windows}" if windows else "")))
             else:

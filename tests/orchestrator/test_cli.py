@@ -173,3 +173,17 @@ def test_api_refuses_overrides_for_an_already_validated_scenario(tmp_path, tfmus
     p.write_text(SCEN.replace("{Source}", str(tfmus["Source"])).replace("{Copy}", str(tfmus["Copy"])))
     with pytest.raises(TypeError, match="pass them to load_scenario"):
         run_scenario(load_scenario(p), tmp_path / "o", overrides=["a.gain=2"])
+
+
+def test_summary_prints_a_step_response_as_rise_peak_and_overshoot(tmp_path):
+    """[[metrics.step_response]] groups hold Table 7's figures, not an rms/max pair."""
+    from uavcosim.cmd_run import summary
+
+    data = {"name": "s", "scenario": "s.toml", "status": "complete", "message": "", "simulated_time_s": 30.0,
+            "steps": 6000, "step_s": 0.005, "coupling": "gauss-seidel", "order": ["a"], "wall_time_s": 1.0,
+            "realtime_factor": 30.0, "loop_time_s": 0.9, "realtime_factor_loop": 33.0,
+            "metrics": {"step_response": {"z": {"start": 0.0, "end": 10.0, "step": 1.0, "overshoot": 17.4,
+                                                "peak_time": 3.59, "rise_10": 0.49, "rise_90": None}}}}
+    line = next(x for x in summary(data, tmp_path).splitlines() if "step_response.z" in x)
+    assert "rise 10 % 0.49 s" in line and "rise 90 % - s" in line and "peak 3.59 s" in line
+    assert "overshoot 17.4 %" in line and "rms" not in line

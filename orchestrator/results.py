@@ -95,15 +95,17 @@ class BackgroundCsvWriter:
         self._struct = struct.Struct("<II")
         r, w = os.pipe()
         er, ew = os.pipe()  # child -> parent: why the child failed
+        ar, aw = os.pipe()  # child -> parent: one byte once the file is open (start() waits for it)
         pid = os.fork()
         if pid == 0:  # child: never return into the parent's code, never run its atexit handlers
             code = 0
             try:
                 os.close(w)
                 os.close(er)
+                os.close(ar)
                 for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # they stop the run, not the writer
                     signal.signal(s, signal.SIG_IGN)
-                self._child(r)
+                self._child(r, aw)
             except BaseException as exc:  # pragma: no cover - runs in the forked process
                 code = 1
                 try:
@@ -114,12 +116,14 @@ class BackgroundCsvWriter:
                 os._exit(code)
         os.close(r)
         os.close(ew)
+        os.close(aw)
+        self._ack = ar
         self._pid = pid
         self._w = w
         self._err = er
         self._failure: str | None = None
 
-    def _child(self, r: int) -> None:  # pragma: no cover - runs in the forked process
+    def _child(self, r: int, ack: int) -> None:  # pragma: no cover - runs in the forked process
         st = self._struct
         f = None  # the file is created when the header arrives (not if the run fails before)
         ended, rows, t_last = False, 0, None
@@ -136,6 +140,8 @@ class BackgroundCsvWriter:
                     if nrows == self._HEADER:
                         f = open(self.path, "w", newline="", encoding="utf-8")
                         f.write(inp.read(ncols).decode("utf-8") + "\n")
+                        os.write(ack, b"k")
+                        os.close(ack)
                     else:
                         data = inp.read(8 * nrows * ncols)
                         if len(data) < 8 * nrows * ncols or f is None:
@@ -180,9 +186,18 @@ class BackgroundCsvWriter:
             raise self._error() from None
 
     def start(self, columns: list[str]) -> None:
+        """Send the header and wait until the child has the file open: a file that cannot be
+        created fails the run here, before its first step, as in-process (not, depending on how
+        fast the child is scheduled, at some later write or only at close)."""
         self.columns = list(columns)
         text = ",".join(self.columns).encode("utf-8")
         self._send(self._struct.pack(self._HEADER, len(text)) + text)
+        opened = os.read(self._ack, 1)
+        os.close(self._ack)
+        self._ack = None
+        if opened != b"k":  # the child ended without opening the file: its reason is on the error pipe
+            self._wait()
+            raise self._error()
 
     def write_block(self, block: np.ndarray) -> None:
         if len(block) == 0:
@@ -198,6 +213,9 @@ class BackgroundCsvWriter:
             raise self._error()
 
     def _wait(self) -> None:
+        if self._ack is not None:  # closed before start()
+            os.close(self._ack)
+            self._ack = None
         if self._w is None:
             return
         try:

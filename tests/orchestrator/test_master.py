@@ -525,6 +525,7 @@ def test_unwritable_results_csv_fails_the_run(write_scenario, tmp_path, backgrou
     r = run(write_scenario(FAULT_BASE), out, background_writer=background)
     assert r.status == "failed", r.message
     assert "results.csv: the results could not be written" in r.message
-    # the forked writer fails while the run goes on: what was computed is kept; in-process the
-    # file is opened before the first step, so the run stops there
-    assert len(r.data) == (11 if background else 0)
+    # the file is opened before the first step, so the run stops there; the forked writer too:
+    # start() waits until the child has the file open (not, by how fast the child is scheduled,
+    # failing at some later block or only at close, with the rows handed to a dead writer)
+    assert len(r.data) == 0 and r.steps_done == 0

@@ -71,9 +71,11 @@ def test_after_fmi2_fatal_the_run_ends_failed_every_time_and_never_crashes(write
     def one(i):
         return _cli("run", p, "--out", tmp_path / f"o{i}", "--quiet", "--no-plots").returncode
 
+    # without the debug allocator the old crash came about 1 run in 9: 20 runs would have shown it
+    # with 90 % probability; the two runs above show it every time
     with ThreadPoolExecutor(2) as pool:
-        codes = list(pool.map(one, range(50)))
-    assert codes == [1] * 50, codes
+        codes = list(pool.map(one, range(20)))
+    assert codes == [1] * 20, codes
 
 
 def test_the_log_keeps_problems_that_chatter_would_push_out():

@@ -7,7 +7,11 @@ forked writer, no plots) and its figures: the wall time from the first row's rel
 last (target: (stop - start) / FACTOR within 1 ms), the lateness of every row's release after its
 deadline (target: p99 under 1 ms), rows late by more than 1 ms, overruns (a row ready after its
 deadline), the computation per step against the budget, and the CPU time the process used
-(the last ``--spin`` seconds before each deadline are spent spinning on the clock).
+(the last ``--spin`` seconds before each deadline are spent spinning on the clock), and what took
+the CPU away from the run while it went: the machine's steal time (/proc/stat: the hypervisor ran
+another guest on our virtual CPUs) and the run's involuntary context switches (another process of
+this machine preempted it). A stall of either kind makes every row due during it late by up to
+its length: a few 100 ms stalls a minute put p99 above 1 ms whatever the pacing does.
 
 ``--fifo PRIO`` runs under SCHED_FIFO at that priority (needs root or CAP_SYS_NICE): what a
 loaded machine gives a paced run that the scheduler favours (docs/live.md, "Real-time pacing").
@@ -49,10 +53,13 @@ def main(argv=None) -> int:
     ok = True
     for factor in factors:
         with tempfile.TemporaryDirectory() as out:
-            cpu = time.process_time()
+            gc_pauses = _GcPauses()
+            cpu, steal, preempted = time.process_time(), _steal_s(), _involuntary_switches()
             res = api.run_scenario(args.scenario, Path(out), fmu_dir=args.fmu_dir, builder=cli_builder, plots=False,
                                    overrides={"simulation.stop_time": args.stop_time, "simulation.realtime": factor})
-            cpu = time.process_time() - cpu
+            cpu, steal = time.process_time() - cpu, _steal_s() - steal
+            preempted = _involuntary_switches() - preempted
+            gc_pauses.stop()
         r = res.metrics["realtime"]
         end_ok, p99_ok = abs(r["end_error_s"]) < 1e-3, r["lateness_p99_s"] < 1e-3
         ok &= end_ok and p99_ok and res.status == "complete"
@@ -63,8 +70,50 @@ def main(argv=None) -> int:
               f"{r['steps_late']} rows late (> 1 ms), {r['overruns']} overruns")
         print(f"       busy {1e6 * r['busy_per_step_s']:.0f} us per step of a {1e6 * r['budget_per_step_s']:.0f} us budget; "
               f"CPU {cpu:.2f} s ({100 * cpu / max(r['elapsed_s'], 1e-9):.0f} % of one core)")
+        print(f"       taken away while it ran: steal {1e3 * steal:.0f} ms over the machine's {os.cpu_count()} CPUs "
+              f"(the hypervisor), {preempted} involuntary context switches of this process (other processes); "
+              f"{gc_pauses}")
     print("targets met" if ok else "targets NOT met on this run (see docs/live.md: a loaded machine delays wake-ups)")
     return 0 if ok else 1
+
+
+class _GcPauses:
+    """Python's cyclic garbage collections in this process while it is installed: count, total and longest pause."""
+
+    def __init__(self):
+        import gc
+
+        self.n, self.total, self.longest, self._t0 = 0, 0.0, 0.0, 0.0
+        self._gc = gc
+        gc.callbacks.append(self._callback)
+
+    def _callback(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+        else:
+            pause = time.perf_counter() - self._t0
+            self.n, self.total, self.longest = self.n + 1, self.total + pause, max(self.longest, pause)
+
+    def stop(self) -> None:
+        self._gc.callbacks.remove(self._callback)
+
+    def __str__(self) -> str:
+        return f"{self.n} garbage collections, {1e3 * self.total:.1f} ms in all, the longest {1e3 * self.longest:.2f} ms"
+
+
+def _steal_s() -> float:
+    """CPU time the hypervisor gave other guests, summed over this machine's CPUs (s; 0 if unknown)."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def _involuntary_switches() -> int:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_nivcsw
 
 
 if __name__ == "__main__":

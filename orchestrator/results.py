@@ -67,6 +67,9 @@ class CsvWriter:
         self.close()
 
 
+WRITER_NICENESS = 19  # os.nice increment of the forked results writer (see BackgroundCsvWriter.__init__)
+
+
 class BackgroundCsvWriter:
     """Like :class:`CsvWriter`, but the number formatting and writing happen in a forked child
     process, on another core: the run only copies raw blocks into a pipe.
@@ -105,6 +108,11 @@ class BackgroundCsvWriter:
                 os.close(ar)
                 for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # they stop the run, not the writer
                     signal.signal(s, signal.SIG_IGN)
+                # the lowest priority: the run must never wait for its writer. At nice 0 the child,
+                # woken by every handed-over block, delayed the paced run's next wake-up past its
+                # deadline (a --realtime 10 run: ~100 of 12001 rows late by > 1 ms, every one at a
+                # hand-over; at nice 19: 2-5). Busy cores only make the run block on a full pipe.
+                os.nice(WRITER_NICENESS)
                 self._child(r, aw)
             except BaseException as exc:  # pragma: no cover - runs in the forked process
                 code = 1

@@ -34,3 +34,16 @@ def test_no_file_when_the_run_fails_before_the_header(tmp_path):
     w = open_writer(tmp_path / "none.csv", background=True)
     w.close()
     assert not (tmp_path / "none.csv").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_the_forked_writer_runs_at_the_lowest_priority(tmp_path):
+    """The run must never wait for its writer: a paced run's wake-ups came late at every hand-over."""
+    from uavcosim.results import WRITER_NICENESS
+
+    w = open_writer(tmp_path / "bg.csv", background=True)
+    w.start(["time"])  # returns once the child has the file open, long after it reniced itself
+    try:
+        assert os.getpriority(os.PRIO_PROCESS, w._pid) == min(19, os.getpriority(os.PRIO_PROCESS, 0) + WRITER_NICENESS)
+    finally:
+        w.close()

@@ -94,6 +94,6 @@ def _run_flight(flight_manifest: Path, out: Path, args: argparse.Namespace) -> i
     m = load_flight_manifest(flight_manifest, seeds=args.seeds)
     with immediate("while the flight campaigns ran"):  # the runs are in the campaign workers' sandboxes
         path = flight.run_flight_report(m, out / "flight", command=_command(args), reuse=args.reuse, builder=cli_builder,
-                                        log=lambda msg: print(msg, file=sys.stderr, flush=True))
+                                        log=lambda msg: print(msg, file=sys.stderr, flush=True), own_output=out)
     print(f"report: {path}", file=sys.stderr)
     return 0

@@ -221,8 +221,11 @@ def sensitivity(m: FlightManifest, data: FlightData) -> dict:
 
 # --------------------------------------------------------------------------- the whole setting
 def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: bool = False, builder=None,
-                      fmu_dir=None, log=print, show_progress: bool = True) -> Path:
-    """Run (or reuse) every campaign, replay one flight per scheme, draw, write ``out_dir/report.md``."""
+                      fmu_dir=None, log=print, show_progress: bool = True, own_output: Path | None = None) -> Path:
+    """Run (or reuse) every campaign, replay one flight per scheme, draw, write ``out_dir/report.md``.
+    ``own_output`` (default ``out_dir``): the folder the whole command writes, whose files the
+    report's "clean tree" note does not count as changes (``uavcosim report --out DIR`` writes the
+    paper's report into DIR before this one into DIR/flight)."""
     from .flight_document import write_document
 
     runs_dir = out_dir / "runs"
@@ -244,7 +247,7 @@ def run_flight_report(m: FlightManifest, out_dir: Path, *, command: str, reuse: 
     write_tables(m, data, out_dir / "tables")
     data.phases["figures and tables"] = time.perf_counter() - t2
     data.phases["total"] = time.perf_counter() - t0
-    path = write_document(m, data, figs, out_dir, command=command, git_note=_git_note(out_dir))
+    path = write_document(m, data, figs, out_dir, command=command, git_note=_git_note(own_output or out_dir))
     if not reuse:  # timing.json describes the report that ran the campaigns (a --reuse rendering keeps it)
         (out_dir / "timing.json").write_text(json.dumps(data.phases, indent=2) + "\n", encoding="utf-8")
     log(f"flight: report {path} ({data.phases['total']:.0f} s)")

@@ -7,6 +7,7 @@ is a report of its own kind: seed campaigns through the campaign engine, written
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import shutil
 import sys
@@ -77,8 +78,13 @@ def _run_paper(manifest: dict, manifest_path: Path, settings: list[str], out: Pa
         src = r.out_dir / "metrics.json"
         if src.is_file():
             shutil.copyfile(src, metrics_dir / f"{r.experiment.name}.json")
-    took = None if args.reuse else (time.perf_counter() - t0, args.jobs)  # a re-render reports the runs' own times only
-    path = report.write_report(manifest, results, out, command=_command(args), step=args.step, took=took)
+    timing_file = out / "timing.json"  # what the runs took: a later --reuse rendering quotes it
+    if args.reuse:
+        took = json.loads(timing_file.read_text(encoding="utf-8")) if timing_file.is_file() else None
+    else:
+        took = report.run_timing(time.perf_counter() - t0, args.jobs, results)
+        timing_file.write_text(json.dumps(took, indent=2) + "\n", encoding="utf-8")
+    path = report.write_report(manifest, results, out, command=_command(args), step=args.step, took=took, reused=args.reuse)
     print(f"report: {path}", file=sys.stderr)
     failed = [r.experiment.name for r in results if r.status != "complete"]
     if len(failed) == len(results):

@@ -2,7 +2,7 @@
 had uncommitted changes (naming them)."""
 import subprocess
 
-from uavcosim.paper.report import _git_note, _took_note
+from uavcosim.paper.report import _git_note, _took_note, run_timing
 
 
 def _git(*args, cwd):
@@ -21,10 +21,23 @@ def test_the_git_note_says_clean_or_names_the_uncommitted_changes(tmp_path, monk
     assert "**with uncommitted changes** to `a.txt`" in note and "may not reproduce it" in note
 
 
-def test_the_run_time_is_stated_unless_the_report_only_re_renders():
-    note = _took_note((1440.0, 2), [object()] * 18)
-    assert note.startswith(" It ran 18 experiments, 2 at a time, in 24.0 min of wall time on ")
-    assert _took_note(None, []) == ""
+class _Run:
+    def __init__(self, name):
+        self.experiment = type("E", (), {"name": name})()
+
+
+def test_the_run_time_is_stated_and_a_re_rendering_quotes_the_runs_it_reused():
+    runs = [_Run(f"e{i}") for i in range(18)]
+    timing = run_timing(1440.0, 2, runs)
+    assert timing["experiments"] == [f"e{i}" for i in range(18)] and timing["cores"] and timing["finished"]
+    assert _took_note(timing, runs).startswith(" It ran 18 experiments, 2 at a time, in 24.0 min of wall time on ")
+    reused = _took_note(timing, runs, reused=True)
+    assert reused.startswith(" Its runs (18 experiments, 2 at a time) took 24.0 min of wall time on ")
+    assert f"finished {timing['finished']}; this rendering (--reuse) reused them." in reused
+    # no timing.json, or one of other runs: the rendering says it cannot tell the total
+    for other in (None, run_timing(60.0, 2, runs[:3])):
+        assert "whose total time was not recorded" in _took_note(other, runs, reused=True)
+    assert _took_note(None, runs) == ""
 
 
 def test_the_report_rewriting_its_own_checked_in_folder_is_no_change(tmp_path, monkeypatch):

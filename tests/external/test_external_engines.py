@@ -206,3 +206,21 @@ def test_fault_blocks_reproduce_orchestrator_faults_under_gauss_seidel(fmu_dir, 
         assert np.array_equal(direct[v], spliced[v]), v
     for a in "pqr":  # the faulted torque as the plant got it
         assert np.array_equal(direct[f"plant.tau_{a}"], spliced[f"fault_effectiveness_{a}.y"])
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_flight_timing_system_is_stepped_to_its_end_by_ours_and_the_engine(tmp_path, fmu_dir, engine):
+    """benchmarks/bench_external.py --scenario scenarios/external/flight_nas_nominal_jacobi.toml
+    compares loop times: only meaningful if every engine steps all 6000 macro steps of the eight
+    flight FMUs (on the flight's steps instead of its 4 s moves, the Jacobi loop crashes at 22.3 s)."""
+    need(engine)
+    from uavcosim.api import export_ssp
+
+    ssp = tmp_path / "flight.ssp"
+    rep = export_ssp(SCENARIOS / "external" / "flight_nas_nominal_jacobi.toml", ssp, fmu_dir=fmu_dir, stop_time=30.0)
+    assert len(rep.components) == 8
+    code, ours = run_ours(ssp, tmp_path / "ours", fmu_dir, "--coupling", "jacobi")
+    assert code == 0 and len(ours["time"]) == 6001 and ours["time"][-1] == 30.0
+    assert all(abs(ours[f"plant.{axis}"][-1] - 1.0) < 0.05 for axis in "xyz")  # it flew its three moves
+    theirs = RUNNERS[engine](ssp, 30.0, STEP, [])
+    assert theirs["steps"] == 6000 and abs(theirs["final_time"] - 30.0) < 1e-9, theirs

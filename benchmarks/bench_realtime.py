@@ -9,8 +9,8 @@ deadline (target: p99 under 1 ms), rows late by more than 1 ms, overruns (a row 
 deadline), the computation per step against the budget, and the CPU time the process used
 (the last ``--spin`` seconds before each deadline are spent spinning on the clock), and what took
 the CPU away from the run while it went: the machine's steal time (/proc/stat: the hypervisor ran
-another guest on our virtual CPUs) and the run's involuntary context switches (another process of
-this machine preempted it). A stall of either kind makes every row due during it late by up to
+another guest on our virtual CPUs), the run's involuntary context switches (another process of
+this machine preempted it) and its garbage-collection pauses. A stall of any kind makes every row due during it late by up to
 its length: a few 100 ms stalls a minute put p99 above 1 ms whatever the pacing does.
 
 ``--fifo PRIO`` runs under SCHED_FIFO at that priority (needs root or CAP_SYS_NICE): what a

@@ -77,7 +77,8 @@ class BackgroundCsvWriter:
     Formatting doubles as text costs about 0.5 us per value, which for the paper's loop (about 45
     columns every macro step) is a quarter of the master's whole budget. The child writes and
     flushes each block as it arrives; if the parent dies, the child still writes everything it
-    received and exits on end-of-file. A child that cannot write sends its reason back on a
+    received and exits on end-of-file. The child says on a third pipe when the file is open
+    (:meth:`start` waits for it). A child that cannot write sends its reason back on a
     second pipe and exits non-zero; :meth:`close` (or the next write) raises
     :class:`~uavcosim.errors.RunError` with it, so the run is never reported complete without its
     file. POSIX only (``os.fork``); use :func:`open_writer`. Fork happens in ``__init__``: create

@@ -52,7 +52,7 @@ def build_thirdparty(repo: Path, out_dir: Path, force: bool) -> None:
         script = repo / "thirdparty" / folder / "build.py"
         if not script.is_file():
             continue
-        cmd = [sys.executable, str(script), "--out", str(out_dir)] + (["--force"] if force else [])
+        cmd = [sys.executable, "-P", str(script), "--out", str(out_dir)] + (["--force"] if force else [])
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise UavcosimError(f"building the third-party C FMU failed ({' '.join(cmd)}):\n{proc.stderr.strip() or proc.stdout.strip()}")

@@ -18,13 +18,13 @@ from typing import Any
 from .errors import InputError
 from .fmi.binary import binary_problem, initialisation_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
-from .fmi.types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
-from .fmi.types import kind as type_kind
+from .fmi.variable_types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
+from .fmi.variable_types import kind as type_kind
 from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
 from .problems import Problem, errors_of, file_of, raise_if_errors, suggest
 
-TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")  # FMI 2.0; FMI 3.0 types: fmi/types.py
+TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")  # FMI 2.0; FMI 3.0 types: fmi/variable_types.py
 SETTABLE_CAUSALITIES = ("parameter", "input")
 
 
@@ -440,7 +440,7 @@ class _Checker:
 
     def _type_finding(self, key: tuple, c, vs: Var, vd: Var) -> None:
         """Different types at the two ends (FMI 2.0 and FMI 3.0, or two FMI 3.0 types): allowed
-        by kind and value range (fmi/types.py); a Float32 rounding is stated."""
+        by kind and value range (fmi/variable_types.py); a Float32 rounding is stated."""
         ranges = [declared_range(v.type, v.min, v.max) if v.type in INTEGER_RANGES else None for v in (vs, vd)]
         found = connection_finding(vs.type, vd.type, ranges[0], INTEGER_RANGES.get(vd.type))
         if found is None:

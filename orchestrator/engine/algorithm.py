@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import RunError
 from ..fmi.instance import Instance
-from ..fmi.types import INTEGER_RANGES, declared_range, kind
+from ..fmi.variable_types import INTEGER_RANGES, declared_range, kind
 from ..interrupts import STOP, Interrupted
 from ..system import System
 from .manipulators import Manipulators

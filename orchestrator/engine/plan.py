@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..errors import RunError
-from ..fmi.types import NUMERIC_TYPES, kind
+from ..fmi.variable_types import NUMERIC_TYPES, kind
 from ..system import System, Var
 
 

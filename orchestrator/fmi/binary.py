@@ -117,8 +117,10 @@ def _probe(fmu: Path, member: str, instantiate: dict | None) -> str | None:
             (root / "resources").mkdir(exist_ok=True)
             spec.update(instantiate, instantiate=True, resources=(root / "resources").as_uri())
         # loading only: -I -S (no site packages, no environment; only ctypes is needed, faster);
-        # instantiating: the run's interpreter and environment, which the FMU's code will see
-        flags = ["-I", "-S"] if instantiate is None else []
+        # instantiating: the run's interpreter and environment, which the FMU's code will see, but
+        # never the script's own folder on sys.path (-P): a module there would shadow the standard
+        # library's for the FMU's code
+        flags = ["-I", "-S"] if instantiate is None else ["-P"]
         try:
             r = subprocess.run([sys.executable, *flags, str(PROBE_HOST), json.dumps(spec)], capture_output=True,
                                text=True, timeout=LOAD_TIMEOUT_S)

@@ -50,3 +50,16 @@ def test_the_library_does_not_import_the_cli_commands():
     users = sorted(mod for mod, tree in _modules() if not mod.startswith("cmd_") and mod != "cli.py"
                    and any(name.lstrip(".").startswith("cmd_") or ".cmd_" in name for name in _imports(tree)))
     assert users == []
+
+
+def test_no_module_of_ours_shadows_a_standard_library_module():
+    """A module named like the standard library's (say ``types.py``) is imported in its place by
+    any script run from its folder, and by ctypes inside an FMU's Python: never name one so."""
+    import sys
+
+    import uavcosim_fmus
+
+    shadowing = [str(f) for root in (PKG, Path(uavcosim_fmus.__file__).parent) for f in root.rglob("*")
+                 if (f.suffix == ".py" or f.is_dir() and (f / "__init__.py").is_file())
+                 and f.stem in sys.stdlib_module_names]
+    assert shadowing == []

@@ -44,7 +44,8 @@ class Terminated(RunError):
     ``terminateSimulation = true``. ``t`` is the time the component reached (FMI 2.0:
     ``fmi2LastSuccessfulTime``, else the start of that step; FMI 3.0: the end of the completed
     step). The run ends ``terminated``: every row up to the start of that macro step, then one at
-    ``t`` with the component's outputs read there (engine/execution.py); not a failure (exit 0).
+    ``t`` with the component's outputs read there, or, when it stayed at t_k, its outputs read into
+    the row at t_k (engine/execution.py); not a failure (exit 0).
     The message names the component."""
 
     exit_code = 0

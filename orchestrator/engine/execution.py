@@ -338,6 +338,8 @@ class Execution:
                 out.loop_time = _time.perf_counter() - state.loop_t0
         if bad is None:  # the final row, at t_stop (or when a component ended the run)
             t_final = tf if ended is None else self._time(state.k_done)
+            if ended is not None:
+                self._outputs_where_it_stopped(state.k_done, ended, slots, sig)
             algorithm.record_row(recorder, sig, rec_idx, slow_rec, t_final)
             if ended is not None:
                 out.t_end = self._row_where_it_ended(state.k_done, ended, slots, sig, recorder, rec_idx, slow_rec)
@@ -356,6 +358,21 @@ class Execution:
         if profiler is not None:
             out.profile = profiler.report(out.loop_time, out.k_done)
 
+    def _outputs_where_it_stopped(self, k: int, ended: Terminated, slots, sig) -> None:
+        """The outputs of a component that ended the run at t_k itself (its step from t_k discarded
+        with fmi2LastSuccessfulTime = t_k, or no time said): read after the discarded step, as
+        FMI 2.0 allows, into the row at t_k. They are what it computed from the inputs at t_k,
+        the reason it stopped: FlightSafety's raised crash_flag and motor_enable = 0 (before, the
+        row kept its outputs of t_k - h, so a crashed flight's last row said crash_flag 0). A
+        component that cannot be read there leaves the row as it was: the run's end is still said."""
+        cp = slots.get(ended.component)
+        if cp is None or (ended.t is not None and ended.t > self._time(k)):
+            return  # unknown, or it reached beyond t_k: its row of its own (_row_where_it_ended)
+        try:
+            _read_outputs(cp, sig, self._time(k), "where it stopped")
+        except RunError:
+            pass
+
     def _row_where_it_ended(self, k: int, ended: Terminated, slots, sig, recorder, rec_idx, slow_rec) -> float | None:
         """The row of a component that ended the run after reaching a time beyond t_k (the
         Reference-FMUs' Stair: fmi2LastSuccessfulTime 9 s on its step from 8.99 s; FMI 3.0: the
@@ -368,14 +385,7 @@ class Execution:
         t = ended.t
         if cp is None or t is None or not t_k < t <= t_next:
             return None
-        if cp.n_out:
-            cp.inst.check(cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf), "fmi2GetReal (outputs where it ended)", t)
-        if cp.io_out:
-            algorithm.get_io(cp, sig, t)
-        if not cp.ft:
-            sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
-        if cp.n_extra:
-            cp.inst.check(cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf), "fmi2GetReal (recorded variables)", t)
+        _read_outputs(cp, sig, t, "where it ended")
         algorithm.record_row(recorder, sig, rec_idx, slow_rec, t)
         return t
 
@@ -420,3 +430,16 @@ class Execution:
                 self._warn(f"component '{inst.name}': {inst.warn_calls} FMI call(s) returned fmi{inst.fmi_version}Warning, "
                            f"{inst.warnings} warning message(s) logged; last: {last}")
             inst.terminate_and_free(terminate=not fmu_failed)
+
+
+def _read_outputs(cp: algorithm.Slot, sig: np.ndarray, t: float, where: str) -> None:
+    """A component's outputs and recorded variables read now, at ``t``, into the current row of
+    ``sig`` (a state output's read lands in its *next* slot: committed at once here)."""
+    if cp.n_out:
+        cp.inst.check(cp.get_real(cp.c, cp.out_vr, cp.n_out, cp.out_buf), f"fmi2GetReal (outputs {where})", t)
+    if cp.io_out:
+        algorithm.get_io(cp, sig, t)
+    if not cp.ft:
+        sig[cp.out_lo:cp.out_hi] = sig[cp.next_lo:cp.next_hi]
+    if cp.n_extra:
+        cp.inst.check(cp.get_real(cp.c, cp.extra_vr, cp.n_extra, cp.extra_buf), "fmi2GetReal (recorded variables)", t)

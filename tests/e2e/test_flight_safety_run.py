@@ -67,5 +67,8 @@ def test_a_geofence_crash_ends_the_run_terminated_with_the_rows_up_to_it(tmp_pat
     assert [round(float(r["time"]) / 0.005) for r in rows] == list(range(round(t_crash / 0.005) + 1))
     xs = [float(r["plant.x"]) for r in rows]
     assert abs(xs[-1]) > 0.05 and all(abs(x) <= 0.05 for x in xs[:-1])  # tripped at the first sample beyond
-    assert all(float(r["safety.crash_flag"]) == 0.0 for r in rows)  # the tripping step's outputs are not recorded
+    # the last row holds the raised flag (the outputs FlightSafety computed at the tripping step), the others none
+    assert [float(r["safety.crash_flag"]) for r in rows[-2:]] == [0.0, 1.0]
+    assert [float(r["safety.motor_enable"]) for r in rows[-2:]] == [1.0, 0.0]
+    assert all(float(r["safety.crash_flag"]) == 0.0 for r in rows[:-1])
     assert not (out / "INCOMPLETE").exists()

@@ -25,6 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    from .campaign.cluster import exposure_warning
     from .campaign.engine import run_campaign
     from .campaign.summary import summary
     from .cmd_build import cli_builder
@@ -32,10 +33,15 @@ def run(args) -> int:
 
     if args.workers is not None and args.scheduler:
         print("uavcosim campaign: warning: --workers is ignored with --scheduler (the cluster has its own workers)", file=sys.stderr)
+    dashboard = None if args.dashboard.lower() == "none" else args.dashboard
+    for option, address in (("--scheduler", args.scheduler), ("--dashboard", None if args.scheduler else dashboard)):
+        said = exposure_warning(option, address) if address else None
+        if said:  # possible when asked for, never silently
+            print(f"uavcosim campaign: warning: {said}", file=sys.stderr)
     with immediate("while the campaign ran"):  # the runs are in the workers' sandboxes, not here
         result = run_campaign(args.campaign, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                               fmu_dir=args.fmu_dir, show_progress=not args.quiet, make_plots=not args.no_plots,
-                              builder=cli_builder, dashboard=None if args.dashboard.lower() == "none" else args.dashboard)
+                              builder=cli_builder, dashboard=dashboard)
     if not args.quiet:
         print(summary(result))
     return 0

@@ -44,6 +44,37 @@ EMBEDDED_CLUSTER_CONFIG = {
 # picks another one, and says so, when it is taken). None: no dashboard.
 DASHBOARD = "127.0.0.1:8787"
 
+# Where the embedded cluster's other HTTP servers listen. Without a dashboard the scheduler still
+# serves /health, /metrics and /info, and every worker does too (its own pages): Dask binds them to
+# the host of the comm address, and an in-process cluster's comm (inproc://) has none, so they went
+# to 0.0.0.0 and [::], readable by anyone on the network (issue 22). A free port on loopback each.
+LOOPBACK_HTTP = "127.0.0.1:0"
+LOOPBACK_HOSTS = ("127.0.0.1", "::1", "localhost")
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (an IP address or a name) is this machine only."""
+    import ipaddress
+
+    host = host.strip("[]")
+    if host in LOOPBACK_HOSTS:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def exposure_warning(what: str, address: str) -> str | None:
+    """A warning for an address the user chose that other machines can reach (None: loopback)."""
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    host = parts.hostname if parts.hostname is not None else ""
+    if is_loopback(host) or parts.scheme not in ("tcp", "tls", "ws", "wss", "http", "https"):
+        return None
+    shown = host or "every interface"
+    return (f"{what} {address}: {shown} is reachable from the network; anyone who can reach it can read "
+            f"{'the campaign' if what == '--scheduler' else 'the dashboard'} (use 127.0.0.1 to keep it on this machine)")
+
 
 def default_workers() -> int:
     try:
@@ -79,9 +110,25 @@ def connect(workers: int | None, scheduler: str | None, dashboard: str | None = 
             raise InputError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
     n = workers or default_workers()
     with dask.config.set(EMBEDDED_CLUSTER_CONFIG):
+        # the scheduler's HTTP server serves the dashboard where asked, else only /health and
+        # /metrics, on loopback; the workers' servers are on loopback too (LoopbackWorker)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=False, dashboard_address=dashboard,
-                               silence_logs=logging.ERROR)
+                               scheduler_kwargs={"dashboard": dashboard is not None, "dashboard_address": dashboard or LOOPBACK_HTTP},
+                               worker_class=_loopback_worker_class(), silence_logs=logging.ERROR)
     return Client(cluster), cluster
+
+
+def _loopback_worker_class():
+    """Dask's Worker with its HTTP server (its /health, /metrics pages) on 127.0.0.1 when no
+    address is given: LocalCluster passes ``dashboard_address=None`` with ``dashboard=False``, and
+    a worker then binds every interface (see :data:`LOOPBACK_HTTP`)."""
+    from distributed import Worker
+
+    class LoopbackWorker(Worker):
+        def __init__(self, *args, dashboard_address=None, **kwargs):
+            super().__init__(*args, dashboard_address=dashboard_address or LOOPBACK_HTTP, **kwargs)
+
+    return LoopbackWorker
 
 
 def dashboard_link(client, cluster, dashboard: str | None = DASHBOARD) -> str | None:

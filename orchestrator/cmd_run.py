@@ -18,6 +18,7 @@ from .cmd_build import cli_builder
 from .errors import RunError, UavcosimError
 from .interrupts import STOP, Interrupted
 from .model import COUPLINGS, ISOLATIONS, parse_mavlink_url
+from .outcome import ending, message_parts
 from .problems import raise_if_errors
 
 EXIT_DIVERGED = 3
@@ -51,9 +52,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mavlink", type=_mavlink_arg, metavar="udpout:HOST:PORT",
                    help="send MAVLink telemetry (HEARTBEAT, ATTITUDE, LOCAL_POSITION_NED, estimates as "
                         "NAMED_VALUE_FLOAT) to a ground station there; overrides mavlink.url (docs/live.md)")
-    p.add_argument("--live", nargs="?", type=int, const=LIVE_PORT, metavar="PORT",
+    p.add_argument("--live", nargs="?", type=_port_arg, const=LIVE_PORT, metavar="PORT",
                    help=f"serve live plots of the run's [[plots]] at http://127.0.0.1:PORT/ while it goes (default port "
-                        f"{LIVE_PORT}; 0: a free one); on a terminal the page stays until Enter (docs/live.md)")
+                        f"{LIVE_PORT}; 0: a free one); afterwards OUT/live.html is the page as it ended, and the server stays until "
+                        "Enter on a terminal, elsewhere until the open pages show the end (at most 30 s; docs/live.md)")
     p.add_argument("--resume-from", metavar="CHECKPOINT",
                    help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
                         "(results.csv and metrics cover the whole run)")
@@ -71,15 +73,30 @@ def _open_live(system, port: int | None):
 
 
 def _linger(live) -> None:
-    """On a terminal the page stays until Enter, so a fast run can be looked at; elsewhere
-    (scripts, tests) the server stops with the command."""
+    """After the summary, the end of the run must reach the open pages: on a terminal the page
+    stays until Enter (a fast run can be looked at); elsewhere (scripts, services, CI) the server
+    keeps serving until every open page has shown the end, at most ``live.LINGER_S`` seconds."""
+    from .live import LINGER_S
+
     try:
         if sys.stdin is not None and sys.stdin.isatty():
             input(f"uavcosim run: the live view stays at {live.url}; press Enter to close it ")
     except EOFError:
         pass
     finally:
-        live.close()
+        if not live.close(wait=LINGER_S):
+            print(f"uavcosim run: an open live page had not shown the end of the run after {LINGER_S:g} s; "
+                  "the final page is in the run's folder", file=sys.stderr)
+
+
+def _save_page(live, out: Path) -> None:
+    """The page as it ended, OUT/live.html (readable once the server is gone), its path said."""
+    try:
+        path = live.save(out)
+    except OSError as exc:
+        print(f"uavcosim run: warning: the live view's final page could not be written: {exc}", file=sys.stderr)
+        return
+    print(f"uavcosim run: the live view's final page: {path}", file=sys.stderr, flush=True)
 
 
 def _times(text: str) -> list[float]:
@@ -98,6 +115,17 @@ def _factor_arg(text: str) -> float:
         hint = " (a bare --realtime takes the next word as its FACTOR: put it after the scenario)" if text.endswith((".toml", ".ssp")) else ""
         raise argparse.ArgumentTypeError(f"expected a realtime factor > 0 (simulated seconds per wall second), got {text!r}{hint}")
     return f
+
+
+def _port_arg(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        port = -1
+    if not 0 <= port <= 65535:
+        hint = " (a bare --live takes the next word as its PORT: put it after the scenario)" if text.endswith((".toml", ".ssp")) else ""
+        raise argparse.ArgumentTypeError(f"expected a TCP port 0-65535 (0: a free one), got {text!r}{hint}")
+    return port
 
 
 def _mavlink_arg(text: str) -> str:
@@ -140,9 +168,13 @@ def _factor(x) -> str:
 
 
 def summary(data: dict, out_dir: Path) -> str:
+    """The run's summary (stdout). A run that did not complete says what happened on its status
+    line and ends with the FMU's own words on it (its last logged lines): the reason is the last
+    thing printed, before any prompt."""
+    head, fmu_log = message_parts(data.get("message") or "")
     lines = [
         f"scenario   {data['name']}  ({data['scenario']})",
-        f"status     {data['status']}" + (f": {data['message'].splitlines()[0]}" if data["message"] and data["status"] != "complete" else ""),
+        f"status     {data['status']}" + (f": {' '.join(head.split())}" if head and data["status"] != "complete" else ""),
         f"simulated  {data['simulated_time_s']:.6g} s in {data['steps']} steps of {data['step_s']:g} s ({data['coupling']}; order {', '.join(data['order'])})",
         f"wall time  {data['wall_time_s']:.3f} s   realtime factor {_factor(data['realtime_factor'])}"
         f" (stepping loop alone: {data['loop_time_s']:.3f} s, {_factor(data['realtime_factor_loop'])})",
@@ -185,6 +217,8 @@ def summary(data: dict, out_dir: Path) -> str:
     for path in data.get("checkpoints") or []:
         lines.append(f"checkpoint {path}")
     lines.append(f"output     {out_dir}")
+    if data["status"] != "complete":
+        lines += [f"{'FMU log' if i == 0 else ''}".ljust(11) + line for i, line in enumerate(fmu_log)]
     return "\n".join(lines)
 
 
@@ -255,10 +289,10 @@ def run(args) -> int:
 
     def abandoned(res) -> int:  # the watchdog's thread, the run's own hanging in an FMU call (api.run_scenario)
         prog.close()
-        if live is not None:  # no lingering: the process ends when this returns
-            live.finished(res.status)
+        if live is not None:
+            live.finished(ending(res.status, res.message))
         try:
-            return report(res, out, quiet)
+            return report(res, out, quiet, live, linger=False)  # no lingering: the process ends when this returns
         except UavcosimError as exc:
             print(f"uavcosim run: error: {exc}", file=sys.stderr)
             return exc.exit_code
@@ -271,12 +305,17 @@ def run(args) -> int:
                                command=["uavcosim", *getattr(args, "argv", ["run", args.scenario])],
                                warnings=[str(p).removeprefix("warning: ") for p in v.problems if p.severity == "warning"],
                                on_abandon=abandoned)
-    finally:
+    except BaseException as exc:
         prog.close()
-        if live is not None:
-            live.finished(res.status if res is not None else "ended by an error")
-            if res is None:
-                live.close()
+        if live is not None:  # the page says so too, and gets the time to show it
+            from .live import LINGER_S
+
+            live.finished(f"failed: ended by an error: {type(exc).__name__}: {exc}")
+            live.close(wait=LINGER_S)
+        raise
+    prog.close()
+    if live is not None:
+        live.finished(ending(res.status, res.message))
     return report(res, out, quiet, live)
 
 
@@ -288,13 +327,23 @@ def _kept(res, out: Path, what: str = "") -> str:
     return f"results up to t = {t:g} s{what} are in {out}"
 
 
-def report(res, out: Path, quiet: bool, live=None) -> int:
-    """The summary and the outcome of a run; its exit code (a failed run raises RunError). ``live``:
-    the run's live view, kept serving after the summary (:func:`_linger`)."""
+def report(res, out: Path, quiet: bool, live=None, linger: bool = True) -> int:
+    """The summary and the outcome of a run; its exit code (a failed run raises RunError). Every
+    word about the outcome is printed before the live view's prompt or wait (``live``: the run's
+    live view, its final page saved into ``out``; ``linger=False``: the process ends now)."""
     if not quiet:
-        print(summary(res.metrics, out))
-    if live is not None:
-        _linger(live)
+        print(summary(res.metrics, out), flush=True)
+    try:
+        return _outcome(res, out)
+    finally:
+        sys.stderr.flush()
+        if live is not None:
+            _save_page(live, out)
+            if linger:
+                _linger(live)
+
+
+def _outcome(res, out: Path) -> int:
     if res.status == "failed":
         raise RunError(f"{res.message}\n({_kept(res, out)}; metrics.json says status 'failed')")
     if res.status == "terminated":

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ComponentDiverged, RunError, Terminated
+from ..outcome import FMU_LOG
 from . import log_proxy
 from .fmu_log import FmuLog
 
@@ -165,7 +166,7 @@ class Instance:
         messages of any level around them (see fmu_log.py)."""
         if not self.log:
             return "the FMU logged nothing"
-        return "FMU log (last messages):\n    " + "\n    ".join(m.replace("\n", "\n      ") for m in self.log)
+        return f"{FMU_LOG}\n    " + "\n    ".join(m.replace("\n", "\n      ") for m in self.log)
 
     def fail(self, what: str, status: int | None = None, t: float | None = None) -> RunError:
         """The error of a failed call: Terminated when a discarded fmi2DoStep says the

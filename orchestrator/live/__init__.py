@@ -3,9 +3,18 @@ feeds (numpy only, no web code), :mod:`.page` the Bokeh server that shows it on 
 (docs/live.md, "Live view in the browser"). :func:`open_live_view` puts them together."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from .feed import LiveFeed
 
-__all__ = ["LiveFeed", "LiveView", "open_live_view"]
+__all__ = ["LINGER_S", "STATIC_PAGE", "LiveFeed", "LiveView", "open_live_view"]
+
+
+# How long the server keeps serving after the run, when nobody is asked (not a terminal), for the
+# open pages to show the end: they may lag the run by seconds (a starved browser redraws slowly),
+# and the end of the run is the one thing a page must not miss. It stops as soon as they have.
+LINGER_S = 30.0
+STATIC_PAGE = "live.html"  # the page as it ended, a standalone file in the run's folder
 
 
 class LiveView:
@@ -18,13 +27,22 @@ class LiveView:
     def url(self) -> str:
         return self.page.url
 
-    def finished(self, status: str) -> None:
-        """The run is over (the page says so at its next update; the server keeps serving)."""
-        self.feed.status = f"run over ({status})"
+    def finished(self, ending: str) -> None:
+        """The run is over, ``ending`` says how (one line: ``run_outputs.ending``); the page says
+        so at its next update, and the server keeps serving until :meth:`close`."""
+        self.feed.status, self.feed.ending = "run over", ending
 
-    def close(self) -> None:
-        """Stop serving, after the open pages had their last batch (the end of the run, its status)."""
-        self.page.stop()
+    def save(self, out_dir) -> Path:
+        """Write the page as it ended (every point, the end of the run) to ``out_dir/live.html``:
+        readable after the server has stopped, with no server at all (BokehJS inline)."""
+        path = Path(out_dir) / STATIC_PAGE
+        path.write_text(self.page.static_html(), encoding="utf-8")
+        return path
+
+    def close(self, wait: float = 0.0) -> bool:
+        """Stop serving, after the open pages had their last batch (the end of the run, its
+        status) and, for up to ``wait`` s, showed it; True if they did."""
+        return self.page.stop(wait)
 
 
 def open_live_view(system, port: int) -> LiveView:

@@ -24,7 +24,7 @@ class LiveFeed:
 
     After :meth:`hook`: ``ring[i % capacity]`` holds point i (time, then one value per name) for
     i < ``n``; ``events`` is the run's fault-event logs (lists the faults append to as they fire);
-    ``t_stop`` the planned end; ``status`` is set by whoever ends the run."""
+    ``t_stop`` the planned end; ``status`` and ``ending`` are set by whoever ends the run."""
 
     def __init__(self, names: list[str], rate_hz: float = RATE_HZ, capacity: int = CAPACITY):
         self.names = list(dict.fromkeys(names))
@@ -35,6 +35,7 @@ class LiveFeed:
         self.t0 = 0.0
         self.t_stop = 0.0
         self.status = "starting"
+        self.ending: str | None = None  # how the run ended, in one line (set with status "run over")
         self.fault_logs: list[list[dict]] = []
 
     def hook(self, system, layout, sig: np.ndarray, faults: list) -> LiveHook:

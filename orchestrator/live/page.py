@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import asyncio
 import threading
+import time
+
+import numpy as np
 
 from ..errors import InputError
 from ..plots import axis_label
 from .feed import LiveFeed
 
-PUSH_MS = 250  # a new batch of points four times a second
+PUSH_MS = 250  # a new batch of points four times a second, when the page has shown the last one
+ACK_TIMEOUT_S = 5.0  # a page that has not said so within this time gets the next batch anyway
 HOST = "127.0.0.1"
 PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 
@@ -51,6 +55,7 @@ class LivePage:
         self._error: BaseException | None = None
         self._thread: threading.Thread | None = None
         self._sessions: dict[object, object] = {}  # open sessions: document -> its push
+        self._seen: dict[object, str] = {}  # open sessions: document -> the status its page showed last
 
     @property
     def url(self) -> str:
@@ -62,7 +67,10 @@ class LivePage:
         self._thread.start()
         self._ready.wait(30)
         if self._error is not None:
-            raise InputError(f"--live {self.port}: cannot serve the live view on {HOST}:{self.port}: {self._error}")
+            why = str(self._error) or type(self._error).__name__  # some errors have no words of their own
+            if isinstance(self._error, OSError) and self._error.strerror:
+                why = self._error.strerror  # e.g. 'Address already in use'
+            raise InputError(f"--live {self.port}: cannot serve the live view on {HOST}:{self.port}: {why}")
         if not self._ready.is_set():
             raise InputError(f"--live {self.port}: the live view's server did not start within 30 s")
         return self.url
@@ -100,14 +108,17 @@ class LivePage:
             for doc, push in list(self._sessions.items()):
                 ev = threading.Event()
                 done.append(ev)
-                doc.add_next_tick_callback(lambda push=push, ev=ev: (push(), ev.set()))  # Bokeh's thread-safe door
+                doc.add_next_tick_callback(lambda push=push, ev=ev: (push(force=True), ev.set()))  # Bokeh's thread-safe door
             for ev in done:
                 ev.wait(timeout)
 
-    def stop(self) -> None:
+    def stop(self, wait: float = 0.0) -> bool:
+        """Stop serving after a last push to the open pages and, for up to ``wait`` seconds,
+        until each has shown it (:meth:`wait_seen`); True if they all did (or none was open)."""
         if self._loop is None or self._thread is None:
-            return
+            return True
         self.flush()
+        seen = self.wait_seen(wait)
         loop, server = self._loop, self._server
 
         def _stop():
@@ -117,17 +128,21 @@ class LivePage:
         loop.add_callback(_stop)
         self._thread.join(10)
         self._loop = None
+        return seen
 
-    # ------------------------------------------------------------------ one browser session
+    # ------------------------------------------------------------------ the page's figures
 
-    def _document(self, doc) -> None:
+    def _layout(self, data: np.ndarray, fault_times: list[float]):
+        """The page's Bokeh models with ``data`` (rows of time, then one value per name) and the
+        fault marks at ``fault_times``: (root, source, status Div, figures)."""
         from bokeh.layouts import column
         from bokeh.models import ColumnDataSource, Div, Legend, Range1d, Span
         from bokeh.plotting import figure
 
         feed = self.feed
         keys = {name: _key(name) for name in feed.names}
-        source = ColumnDataSource({"t": [], **{k: [] for k in keys.values()}}, name="live")  # named: a test reads it
+        source = ColumnDataSource({"t": data[:, 0], **{keys[n]: data[:, 1 + j] for j, n in enumerate(feed.names)}},
+                                  name="live")  # named: a test reads it
         status = Div(text=self._status_text(feed), styles={"font-family": "monospace"}, name="status")
         x_range = Range1d(feed.t0, feed.t_stop)  # the whole flight, so the lines advance across the page
         items, figures = [Div(text=f"<h2>{self.title}</h2>"), status], []
@@ -145,13 +160,49 @@ class LivePage:
                         true = fig.line([feed.t0, feed.t_stop], [v, v], color="black", line_dash="dashed", line_width=1)
                         entries.append((f"{var} (true)", [true]))
                 fig.add_layout(Legend(items=entries, location="top_left"), "right")  # beside the data, never on it
+                for t in fault_times:
+                    fig.add_layout(Span(location=t, dimension="height", line_color="red", line_dash="dotted", line_width=1.5))
                 figures.append(fig)
                 items.append(fig)
-        doc.add_root(column(*items))
-        doc.title = f"uavcosim live: {self.title}"
-        state = {"i": 0, "events": 0}
+        return column(*items), source, status, figures, keys
 
-        def push() -> None:
+    def static_html(self) -> str:
+        """The page as one standalone HTML file, BokehJS inline (no server, no CDN): every point
+        the feed holds and its last status, what the page says at the end of the run."""
+        from bokeh.embed import file_html
+        from bokeh.resources import INLINE
+
+        feed = self.feed
+        n = feed.n
+        data = feed.ring[np.arange(max(0, n - feed.capacity), n) % feed.capacity]
+        root, *_ = self._layout(data, feed.fault_times())
+        return file_html(root, INLINE, f"uavcosim live: {self.title}")
+
+    # ------------------------------------------------------------------ one browser session
+
+    def _document(self, doc) -> None:
+        from bokeh.models import CustomJS, Div, Span
+
+        feed = self.feed
+        root, source, status, figures, keys = self._layout(np.empty((0, 1 + len(feed.names))), [])
+        # the browser's copy of the status, sent back when it changes: the server knows which
+        # status each page has shown (wait_seen), so the end of a run is never cut off
+        seen = Div(text="", visible=False, name="seen")
+        status.js_on_change("text", CustomJS(args={"seen": seen, "status": status}, code="seen.text = status.text"))
+        seen.on_change("text", lambda _attr, _old, new, doc=doc: self._seen.__setitem__(doc, new))
+        root.children.append(seen)
+        doc.add_root(root)
+        doc.title = f"uavcosim live: {self.title}"
+        state = {"i": 0, "events": 0, "sent": None, "sent_at": 0.0}
+
+        def push(force: bool = False) -> None:
+            # flow control: the next batch only once the page has shown the last one (its status
+            # came back), so a slow browser (software rendering on a loaded machine) never builds a
+            # backlog of seconds; it gets fewer, larger batches and always shows the present
+            now = time.monotonic()
+            waiting = state["sent"] is not None and self._seen.get(doc) != state["sent"]
+            if waiting and not force and now - state["sent_at"] < ACK_TIMEOUT_S:
+                return
             block, state["i"] = feed.since(state["i"])
             if len(block):
                 source.stream({"t": block[:, 0], **{keys[n]: block[:, 1 + j] for j, n in enumerate(feed.names)}},
@@ -161,15 +212,33 @@ class LivePage:
                 for fig in figures:
                     fig.add_layout(Span(location=t, dimension="height", line_color="red", line_dash="dotted", line_width=1.5))
             state["events"] = len(times)
-            status.text = self._status_text(feed)
+            status.text = state["sent"] = self._status_text(feed)
+            state["sent_at"] = now
 
         doc.add_periodic_callback(push, PUSH_MS)
         self._sessions[doc] = push
-        doc.on_session_destroyed(lambda _ctx, doc=doc: self._sessions.pop(doc, None))
+        doc.on_session_destroyed(lambda _ctx, doc=doc: (self._sessions.pop(doc, None), self._seen.pop(doc, None)))
+
+    def wait_seen(self, timeout: float) -> bool:
+        """Wait until every open page has shown the feed's current status (its end, after the
+        points before it: the page applies the server's messages in order), at most ``timeout``
+        seconds; True if they all did. A page that closes meanwhile is not waited for."""
+        deadline = time.monotonic() + timeout
+        while True:
+            want = self._status_text(self.feed)
+            if all(self._seen.get(doc) == want for doc in list(self._sessions)):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.1)
 
     @staticmethod
     def _status_text(feed: LiveFeed) -> str:
+        """The line at the top: the time reached, and at the end how the run ended (HTML)."""
+        import html
+
         t = feed.ring[(feed.n - 1) % feed.capacity, 0] if feed.n else feed.t0
         events = len(feed.fault_times())
-        return (f"{feed.status}: t = {t:.3f} s of {feed.t_stop:g} s; {feed.n} points; "
+        text = (f"{feed.status}: t = {t:.3f} s of {feed.t_stop:g} s; {feed.n} points; "
                 f"{events} fault event{'s' if events != 1 else ''} (red dotted lines)")
+        return text if feed.ending is None else f"{text}<br><b>{html.escape(feed.ending)}</b>"

@@ -10,6 +10,7 @@ redraws twelve figures per batch in software): the timeouts are generous for tha
 """
 import csv
 import io
+import json
 import signal
 import subprocess
 import sys
@@ -87,3 +88,53 @@ def test_the_live_page_advances_while_the_run_goes_and_loads_nothing_from_outsid
     assert np.array_equal(rec[rows, 0], t_live) and np.array_equal(rec[rows, 1], x_live)
     assert np.allclose(np.diff(t_live), 0.02)  # 50 points per simulated second
     assert t_live[-1] >= t2  # (a starved headless browser lags the run: the page's end is not the run's)
+
+
+FLIGHT_CRASH = ROOT / "scenarios" / "flight" / "nas_fault10.toml"  # FlightSafety ends it (a crash flag) mid-flight
+
+
+def test_the_end_of_a_run_reaches_the_page_without_a_terminal_and_stays_readable(tmp_path):
+    """stdin not a terminal (a script, CI): the open page receives the final rows and how the run
+    ended (terminated, by which flag, at which time), and OUT/live.html keeps that page after the
+    server is gone. The run is paced at x0.5 so that the browser is on the page before its end;
+    the test then waits for the command to end by itself (the server stays for its open pages)."""
+    out = tmp_path / "crash"
+    with Browser() as browser:  # started first: on a loaded machine Chromium takes many seconds to come up
+        log = open(tmp_path / "run.stderr", "w+")
+        proc = subprocess.Popen([sys.executable, "-m", "uavcosim.cli", "run", FLIGHT_CRASH, "--live", "0", "--realtime", "0.5",
+                                 "--out", out, "--no-plots"], cwd=ROOT, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=log, text=True)
+        try:
+            url = None
+            while url is None:
+                log.seek(0)
+                url = next((line.split("live view at ")[1].strip() for line in log.read().splitlines() if "live view at " in line), None)
+                assert url is not None or proc.poll() is None, log.read()
+                time.sleep(0.2)
+            browser.open(url)
+            browser.wait_for(f"Bokeh.documents.length > 0 && {SOURCE}.t.length > 0", timeout=180)
+            stdout, _ = proc.communicate(timeout=600)
+            status = browser.wait_for("(s => s.includes('run over') && s)(Bokeh.documents[0].get_model_by_name('status').text)",
+                                      timeout=180)
+            t_live, z_live = map(np.array, browser.evaluate(f"[Array.from({SOURCE}.t), Array.from({SOURCE}.v_plant_z)]"))
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 0, log.read()
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "terminated"
+    t_end = metrics["simulated_time_s"]
+    # the page's end: how the run ended, by which flag, and the final row
+    assert "terminated: component &#x27;safety&#x27;" in status and "crash flag" in status, status
+    assert f"t = {t_end:.3f} s of 30 s" in status
+    with open(out / "results.csv") as f:
+        header = next(csv.reader(f))
+    rec = np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, usecols=(header.index("time"), header.index("plant.z")))
+    assert t_live[-1] == rec[-1, 0] == t_end and z_live[-1] == rec[-1, 1]
+    # the summary says it on stdout, the crash's reason last, and the final row holds the raised flag
+    assert "FMU log" in stdout.splitlines()[-1] and "crash flag" in stdout.splitlines()[-1], stdout[-2000:]
+    (flag_line,) = [line for line in stdout.splitlines() if "final safety.crash_flag" in line]
+    assert float(flag_line.split()[-1]) > 0, flag_line
+    # the page as it ended, readable with no server: the whole flight up to the crash, and its end
+    page = (out / "live.html").read_text()
+    assert "crash flag" in page and f"t = {t_end:.3f} s of 30 s" in page and "cdn.bokeh.org" not in page

@@ -187,3 +187,38 @@ def test_summary_prints_a_step_response_as_rise_peak_and_overshoot(tmp_path):
     line = next(x for x in summary(data, tmp_path).splitlines() if "step_response.z" in x)
     assert "rise 10 % 0.49 s" in line and "rise 90 % - s" in line and "peak 3.59 s" in line
     assert "overshoot 17.4 %" in line and "rms" not in line
+
+
+CRASH = ("component 'safety' (FlightSafety.fmu) ended the simulation at t = 14.83 s (fmi2DoStep(t = 14.83, h = 0.005): "
+         "fmi2Discard, fmi2Terminated = true, fmi2LastSuccessfulTime = 14.83 s); FMU log (last messages):\n"
+         "    [WARNING] FlightSafety instance 'safety': crash flag 2 (position rate): |vz| = 3.00214 m/s > rate_max = 3 m/s "
+         "at t = 14.83 s; stop_on_crash = 1: the run ends")
+
+
+def test_a_terminated_summary_says_what_happened_and_ends_with_the_fmus_reason(tmp_path):
+    """The status line never stops at 'FMU log (last messages):'; the FMU's words are the last
+    lines (before any prompt), and the one-line ending (the live page's) has both."""
+    from uavcosim.cmd_run import summary
+    from uavcosim.outcome import ending
+
+    data = {"name": "s", "scenario": "s.toml", "status": "terminated", "message": CRASH, "simulated_time_s": 14.83,
+            "steps": 2966, "step_s": 0.005, "coupling": "gauss-seidel", "order": ["a"], "wall_time_s": 1.0,
+            "realtime_factor": 14.8, "loop_time_s": 0.9, "realtime_factor_loop": 16.0,
+            "metrics": {"final": {"safety.crash_flag": 2.0}}}
+    lines = summary(data, tmp_path).splitlines()
+    (status,) = [x for x in lines if x.startswith("status")]
+    assert status.endswith("fmi2LastSuccessfulTime = 14.83 s)") and "FMU log" not in status
+    assert lines[-1].startswith("FMU log    [WARNING] FlightSafety instance 'safety': crash flag 2 (position rate)")
+    assert ending("terminated", CRASH) == ("terminated: " + CRASH.split("; FMU log")[0] + ": [WARNING] FlightSafety instance "
+                                           "'safety': crash flag 2 (position rate): |vz| = 3.00214 m/s > rate_max = 3 m/s "
+                                           "at t = 14.83 s; stop_on_crash = 1: the run ends")
+    assert ending("complete", "") == "complete"
+    assert ending("interrupted", "interrupted by SIGINT at t = 1 s") == "interrupted: interrupted by SIGINT at t = 1 s"
+
+
+@pytest.mark.parametrize("port", ["99999", "-1", "http"])
+def test_a_live_port_out_of_range_is_refused_with_a_reason(write_scenario, port, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(write_scenario(SCEN)), "--live", port])
+    assert exc.value.code == 2
+    assert f"argument --live: expected a TCP port 0-65535 (0: a free one), got '{port}'" in capsys.readouterr().err

@@ -207,7 +207,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
                  warnings: Iterable[str] | None = None, on_abandon: Callable[[RunResult], int] | None = None,
                  initialisation_probe: bool = True) -> RunResult:
     """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
-    ``out_dir`` (default ``results/<scenario stem>``): results.csv, metrics.json,
+    ``out_dir`` (default ``results/<scenario's folder>/<scenario stem>``, run_outputs.default_out_dir): results.csv, metrics.json,
     fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
     computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError, as
     does a folder another run is using (lock file ``.uavcosim.lock``). Under the CLI's signal
@@ -249,7 +249,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     from .system import load_system
 
     sc = _scenario(scenario, overrides)
-    out = Path(out_dir) if out_dir is not None else Path("results") / sc.path.stem
+    out = Path(out_dir) if out_dir is not None else run_outputs.default_out_dir(sc.path)
     check_out_dir(out, run_outputs.files(sc) + [LOCK_FILE])
     ensure_components(sc, fmu_dir, builder)
     system = load_system(sc, fmu_dir, initialisation_probe=initialisation_probe)

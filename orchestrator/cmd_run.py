@@ -27,7 +27,8 @@ LIVE_PORT = 5006  # Bokeh's own default port
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario file (.toml) or SSP package (.ssp)")
-    p.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario-stem>/)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: results/<scenario's folder>/<scenario-stem>/, "
+                                               "e.g. results/paper/nas_nominal/)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                    help="override a parameter/start value (repeatable); VALUE is a TOML value; also "
                         "simulation.KEY=VALUE and faults.NAME.PARAM=VALUE")
@@ -263,8 +264,9 @@ def realtime_line(r: dict) -> str:
 
 def run(args) -> int:
     from .progress import Progress
+    from .run_outputs import default_out_dir
 
-    out = Path(args.out) if args.out else Path("results") / Path(args.scenario).stem
+    out = Path(args.out) if args.out else default_out_dir(args.scenario)
     quiet = args.quiet
     prog = Progress(label=Path(args.scenario).stem, enabled=not quiet)
     warn = None if quiet else (lambda msg: print(f"uavcosim run: warning: {msg}", file=sys.stderr))

@@ -19,19 +19,51 @@ from .results import (
     write_metrics,
 )
 
+LIVE_PAGE = "live.html"  # the live view's final page (uavcosim.live.STATIC_PAGE), written by `run --live`
+
+
+def default_out_dir(scenario_path: Path | str) -> Path:
+    """Where a run writes when no folder is named: ``results/<folder>/<stem>/``, the scenario
+    file's own folder name and its name without suffix (``scenarios/paper/nas_nominal.toml`` ->
+    ``results/paper/nas_nominal``, ``scenarios/flight/nas_nominal.toml`` ->
+    ``results/flight/nas_nominal``): two scenarios of one name in two folders never share one.
+    Relative to the current folder, as every path a user types (docs/scenario-format.md)."""
+    path = Path(scenario_path).resolve()
+    return Path("results") / (path.parent.name or "scenarios") / path.stem
+
 
 def files(sc: Scenario) -> list[str]:
-    """The files a run of ``sc`` writes into its folder."""
-    return [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON, INCOMPLETE_MARKER] + [p.file for p in sc.plots]
+    """The files a run of ``sc`` writes into its folder (its live page too, if it has one)."""
+    return [RESULTS_CSV, FAULT_EVENTS_CSV, METRICS_JSON, INCOMPLETE_MARKER, LIVE_PAGE] + [p.file for p in sc.plots]
 
 
 def prepare(out_dir: Path, sc: Scenario) -> None:
-    """Remove a previous run's files (never leave them beside this one's) and mark the run in progress."""
+    """Remove the files an earlier run of ours left in the folder, and mark the run in progress.
+    Ours: this run's file names, and those the earlier run listed in its metrics.json (``files``;
+    ``plots`` for a folder of before that key): another scenario's plots, say, are never left
+    beside this run's. Nothing else is touched: another program's files stay, and so do
+    checkpoints (a later run may resume from one; they are only ever replaced by name)."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in files(sc):
+    for stale in {*files(sc), *earlier_files(out_dir)}:
         if stale != INCOMPLETE_MARKER:
             (out_dir / stale).unlink(missing_ok=True)
     mark_incomplete(out_dir, "run in progress (or interrupted)")
+
+
+def earlier_files(out_dir: Path) -> list[str]:
+    """The files the earlier run in ``out_dir`` wrote, as its metrics.json lists them: plain names
+    in the folder only (a name with a path in it, or a checkpoint, is never ours to remove)."""
+    import json
+
+    try:
+        doc = json.loads((out_dir / METRICS_JSON).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    names = doc.get("files") if isinstance(doc, dict) else None
+    if not isinstance(names, list):
+        names = doc.get("plots") if isinstance(doc, dict) and isinstance(doc.get("plots"), list) else []
+    return [n for n in names if isinstance(n, str) and n == Path(n).name and n not in ("", ".", "..")
+            and not n.startswith("checkpoint_") and (out_dir / n).is_file()]
 
 
 def interrupted(out_dir: Path, sc: Scenario, exc: BaseException) -> None:
@@ -82,6 +114,9 @@ def finish(out_dir: Path, system, res, *, plots: bool, asked: dict[str, Any] | N
     for block in ("realtime", "mavlink"):  # a paced run, a run with telemetry
         if getattr(res, block, None) is not None:
             data[block] = getattr(res, block)
+    # what this run wrote here: the next run in this folder removes them (prepare), whatever it writes
+    data["files"] = sorted(n for n in {*files(sc), *data.get("plots", [])} - {INCOMPLETE_MARKER}
+                           if n == METRICS_JSON or (out_dir / n).is_file())
     write_metrics(out_dir / METRICS_JSON, data)
     if res.status in ("complete", "terminated"):  # terminated: a component ended the run, a normal end
         clear_incomplete(out_dir)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..run_outputs import LIVE_PAGE
 from .feed import LiveFeed
 
 __all__ = ["LINGER_S", "STATIC_PAGE", "LiveFeed", "LiveView", "open_live_view"]
@@ -14,7 +15,7 @@ __all__ = ["LINGER_S", "STATIC_PAGE", "LiveFeed", "LiveView", "open_live_view"]
 # open pages to show the end: they may lag the run by seconds (a starved browser redraws slowly),
 # and the end of the run is the one thing a page must not miss. It stops as soon as they have.
 LINGER_S = 30.0
-STATIC_PAGE = "live.html"  # the page as it ended, a standalone file in the run's folder
+STATIC_PAGE = LIVE_PAGE  # the page as it ended, a standalone file in the run's folder (a later run removes it)
 
 
 class LiveView:

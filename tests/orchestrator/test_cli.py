@@ -46,12 +46,39 @@ def test_metrics_json_records_the_command_the_overrides_and_every_warning_the_ru
     assert "window [0, 1] s is not inside the run [0, 0.03] s" in m["warnings"][0]
 
 
-def test_run_default_out_dir(write_scenario, tmp_path, monkeypatch, capsys):
-    p = write_scenario(SCEN, "mystem.toml")
+def test_run_default_out_dir_is_unique_per_scenario_file(write_scenario, tmp_path, monkeypatch, capsys):
+    """results/<the scenario's folder>/<its stem>/: scenarios/paper/nas_nominal.toml and
+    scenarios/flight/nas_nominal.toml (two of one name) get a folder each."""
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "flight").mkdir()
+    a = write_scenario(SCEN, "paper/nas_nominal.toml")
+    b = write_scenario(SCEN.replace("stop_time = 0.05", "stop_time = 0.03"), "flight/nas_nominal.toml")
     monkeypatch.chdir(tmp_path)
-    assert main(["run", str(p), "--quiet"]) == 0
-    assert (tmp_path / "results" / "mystem" / "results.csv").exists()
+    assert main(["run", str(a), "--quiet"]) == 0 and main(["run", str(b), "--quiet"]) == 0
+    rows = {d: len((tmp_path / "results" / d / "nas_nominal" / "results.csv").read_text().splitlines()) for d in ("paper", "flight")}
+    assert rows == {"paper": 1 + 6, "flight": 1 + 4}  # the first run's results survive the second
     assert capsys.readouterr().out == ""
+
+
+PLOTTED = SCEN + """
+[[plots]]
+title = "y"
+file = "{file}"
+panels = [["s.y"]]
+"""
+
+
+def test_a_run_removes_what_an_earlier_run_of_ours_left_and_nothing_else(write_scenario, tmp_path):
+    """An earlier run's plot that this run does not write goes (metrics.json listed it), another
+    program's file and a checkpoint (a later run may resume from it) stay."""
+    out = tmp_path / "out"
+    assert main(["run", str(write_scenario(PLOTTED.replace("{file}", "first.png"), "a.toml")), "--out", str(out), "--quiet"]) == 0
+    assert json.loads((out / "metrics.json").read_text())["files"] == ["fault_events.csv", "first.png", "metrics.json", "results.csv"]
+    (out / "notes.txt").write_text("mine")
+    (out / "checkpoint_1s.zip").write_bytes(b"kept")
+    assert main(["run", str(write_scenario(PLOTTED.replace("{file}", "second.png"), "b.toml")), "--out", str(out), "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint_1s.zip", "fault_events.csv", "metrics.json", "notes.txt",
+                                                     "results.csv", "second.png"]
 
 
 def test_failed_run_exits_nonzero_without_traceback(write_scenario, tmp_path):

@@ -55,8 +55,8 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as out:
             gc_pauses = _GcPauses()
             cpu, steal, preempted = time.process_time(), _steal_s(), _involuntary_switches()
-            res = api.run_scenario(args.scenario, Path(out), fmu_dir=args.fmu_dir, builder=cli_builder, plots=False,
-                                   overrides={"simulation.stop_time": args.stop_time, "simulation.realtime": factor})
+            sc = api.load_scenario(args.scenario, overrides={"simulation.stop_time": args.stop_time, "simulation.realtime": factor})
+            res = api.run_scenario(sc, Path(out), api.RunOptions(fmu_dir=args.fmu_dir, builder=cli_builder, plots=False))
             cpu, steal = time.process_time() - cpu, _steal_s() - steal
             preempted = _involuntary_switches() - preempted
             gc_pauses.stop()

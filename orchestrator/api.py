@@ -2,8 +2,8 @@
 (campaigns, notebooks, tests) should call.
 
 * :func:`load_scenario` / :func:`validate`: the one loading path (merge, override, validate);
-* :func:`run_scenario`: run and write results.csv, metrics.json, fault_events.csv and plots;
-  save checkpoints of the run, resume from one;
+* :func:`run_scenario` with :class:`RunOptions`: run and write results.csv, metrics.json,
+  fault_events.csv and plots; save checkpoints of the run, resume from one;
 * :func:`read_checkpoint`: a checkpoint file's manifest (what, when, of which scenario and FMUs);
 * :func:`with_fmus`: the same scenario with some components' FMU files replaced;
 * :func:`export_ssp`, :func:`check_role`, :func:`describe_fmu`, :func:`fmu_path`.
@@ -115,7 +115,7 @@ def output_problems(system, plan, allow_large_output: bool) -> list[Problem]:
     where = f"{system.scenario.path}: simulation.stop_time = {system.scenario.stop_time:g} s"
     if est.bytes > OUTPUT_LIMIT_BYTES and not allow_large_output:
         return [Problem("error", f"{where}: {est}, more than the limit of {OUTPUT_LIMIT_BYTES / 1e9:g} GB; pass "
-                                 "--allow-large-output (API: allow_large_output=True), or record less ([record] interval, variables)")]
+                                 "--allow-large-output (API: RunOptions(allow_large_output=True)), or record less ([record] interval, variables)")]
     if est.bytes > LARGE_OUTPUT_BYTES:
         return [Problem("warning", f"{where}: {est}")]
     return []
@@ -198,49 +198,78 @@ class RunResult:
         return self.execution.t_end
 
 
-def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = None, *, fmu_dir=None,
-                 progress: Callable[[int, int], None] | None = None, warn: Callable[[str], None] | None = None,
-                 profile: bool = False, plots: bool = True, builder: ComponentBuilder | None = None,
-                 overrides: Overrides = (), save_state_at: Iterable[float] = (),
-                 resume_from: Path | str | None = None, allow_large_output: bool = False,
-                 results_csv: bool = True, observer=None, command: Sequence[str] | None = None,
-                 warnings: Iterable[str] | None = None, on_abandon: Callable[[RunResult], int] | None = None,
-                 initialisation_probe: bool = True) -> RunResult:
-    """Run a scenario (a :class:`Scenario`, or a path loaded with ``overrides``) and write, into
-    ``out_dir`` (default ``results/<scenario's folder>/<scenario stem>``, run_outputs.default_out_dir): results.csv, metrics.json,
-    fault_events.csv and the plots (``plots=False``: none). A run that fails keeps what it
+@dataclass(frozen=True)
+class RunOptions:
+    """How :func:`run_scenario` runs a scenario: one value (an *execution configuration*, as
+    libcosim calls its own) that a caller builds once, passes on and varies with
+    :func:`dataclasses.replace`, instead of a long list of keywords. Every field has a default:
+    ``RunOptions()`` is a plain run that writes everything.
+
+    Where the FMUs come from: ``fmu_dir`` (bare-named components; default ``$UAVCOSIM_FMU_DIR``
+    or build/fmus) and ``builder`` (a :data:`ComponentBuilder` that builds ours there first; the
+    CLI passes ``uavcosim.cmd_build.ensure_built``).
+
+    What the run writes: ``plots`` (the PNG figures); ``results_csv`` (False: no results.csv at
+    all, the same metrics: they never read it); ``allow_large_output`` (a results.csv expected
+    beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless set); ``profile`` (the time inside FMI
+    calls, metrics.json ``profile``); ``save_state_at``: times (s, on the macro grid) at which a
+    checkpoint of the whole run is written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a
+    checkpoint of this same scenario and FMUs to continue from, bit-identically
+    (docs/checkpoints.md). A run with checkpoints keeps its rows in memory (a checkpoint holds
+    them all); others keep only the columns metrics and plots need (engine/observers.ColumnStore).
+
+    Who watches it: ``progress(k, n)``, called during the loop; ``warn(message)`` for each
+    warning; ``observer``: something with ``hook(system, layout, sig, faults)`` returning a step
+    hook (engine/ticks.py), run after pacing and telemetry (the live view's
+    :class:`uavcosim.live.LiveFeed`); ``on_abandon(result)``, see :func:`run_scenario`.
+
+    How it was asked for, recorded in metrics.json: ``command`` (the exact command line, e.g. the
+    CLI's argv) and ``warnings`` (what the caller printed before the run; default: the checks of
+    the scenario against its FMUs), followed there by the run's own. ``initialisation_probe=False``
+    skips initialising our components in throw-away processes before the run
+    (system.check_system): a campaign has probed each kind of point once while preparing, and a
+    point whose values a component refuses then ends ``failed`` at initialisation, naming why."""
+
+    fmu_dir: Path | str | None = None
+    builder: ComponentBuilder | None = None
+    plots: bool = True
+    results_csv: bool = True
+    allow_large_output: bool = False
+    profile: bool = False
+    save_state_at: Sequence[float] = ()
+    resume_from: Path | str | None = None
+    progress: Callable[[int, int], None] | None = None
+    warn: Callable[[str], None] | None = None
+    observer: Any = None
+    on_abandon: Callable[[RunResult], int] | None = None
+    command: Sequence[str] | None = None
+    warnings: Sequence[str] | None = None
+    initialisation_probe: bool = True
+
+
+def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = None,
+                 options: RunOptions | None = None) -> RunResult:
+    """Run a scenario (a :class:`Scenario`, or the path of one: loaded as it is; for overrides,
+    :func:`load_scenario` first) as ``options`` say (:class:`RunOptions`; default: everything
+    written), and write, into ``out_dir`` (default ``results/<the scenario file's folder>/<its
+    stem>``, run_outputs.default_out_dir; docs/scenario-format.md, "Where outputs go"):
+    results.csv, metrics.json, fault_events.csv and the plots. A run that fails keeps what it
     computed; its status says so (and an INCOMPLETE marker file). Bad input raises InputError, as
-    does a folder another run is using (lock file ``.uavcosim.lock``). Under the CLI's signal
-    handling (:mod:`uavcosim.interrupts`) a signal ends the run as ``interrupted``.
+    does a folder another run is using (lock file ``.uavcosim.lock``); the checkpoints asked for
+    are checked before anything is instantiated (InputError naming the component, the time or
+    what differs). Under the CLI's signal handling (:mod:`uavcosim.interrupts`) a signal ends the
+    run as ``interrupted``.
 
-    ``progress(k, n)`` is called during the loop; ``warn(message)`` for each warning;
-    ``profile=True`` measures the time inside FMI calls (metrics.json ``profile``); a results.csv
-    expected beyond ``model.OUTPUT_LIMIT_BYTES`` is refused unless ``allow_large_output``;
-    ``results_csv=False`` writes no results.csv at all (the metrics are the same: they never read it);
-    ``observer``: something with ``hook(system, layout, sig, faults)`` returning a step hook
-    (engine/ticks.py), run after pacing and telemetry (the live view's :class:`uavcosim.live.LiveFeed`).
-
-    metrics.json records how the run was asked for: ``command`` (the exact command line, e.g. the
-    CLI's argv), ``overrides`` (``scenario.overrides``: what was set on top of the file as it was loaded)
-    and, in ``warnings``, the warnings given (what the caller printed before the run; default: the
-    checks of the scenario against its FMUs) followed by the run's own.
-    ``initialisation_probe=False`` skips initialising our components in throw-away processes before
-    the run (system.check_system): a campaign has probed each kind of point once while preparing, and
-    a point whose values a component refuses then ends ``failed`` at initialisation, naming why.
+    metrics.json records how the run was asked for: ``options.command``, ``overrides``
+    (``scenario.overrides``: what was set on top of the file as it was loaded) and, in
+    ``warnings``, ``options.warnings`` followed by the run's own.
 
     An FMU call in this process that does not return, when a signal came (a grace period of
     ``engine.watchdog.GRACE`` s) or beyond ``[simulation] step_timeout``, cannot be abandoned: the
     watchdog writes every output as for a run that ended there (status ``interrupted`` or
     ``failed``, naming the component and the call), releases the folder, calls
-    ``on_abandon(result)`` (in its own thread; default: the message on stderr) and ends the
-    process with the code it returns (default 128 + N for signal N, else 1).
-
-    ``save_state_at``: times (s, on the macro grid) at which a checkpoint of the whole run is
-    written to ``out_dir/checkpoint_<t>s.zip``; ``resume_from``: a checkpoint of this same
-    scenario and FMUs to continue from, bit-identically (docs/checkpoints.md). Both are checked
-    before anything is instantiated (InputError naming the component, the time or what differs).
-    A run with checkpoints keeps its rows in memory (a checkpoint holds them all); others with an
-    ``out_dir`` keep only the columns metrics and plots need (engine/observers.ColumnStore)."""
+    ``options.on_abandon(result)`` (in its own thread; default: the message on stderr) and ends
+    the process with the code it returns (default 128 + N for signal N, else 1)."""
     from . import run_outputs
     from .engine import Execution
     from .engine.checkpoint import prepare
@@ -248,21 +277,22 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
     from .interrupts import deferred
     from .system import load_system
 
-    sc = _scenario(scenario, overrides)
+    o = options if options is not None else RunOptions()
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     out = Path(out_dir) if out_dir is not None else run_outputs.default_out_dir(sc.path)
     check_out_dir(out, run_outputs.files(sc) + [LOCK_FILE])
-    ensure_components(sc, fmu_dir, builder)
-    system = load_system(sc, fmu_dir, initialisation_probe=initialisation_probe)
-    checkpoints = prepare(system, out, save_state_at, resume_from)
+    ensure_components(sc, o.fmu_dir, o.builder)
+    system = load_system(sc, o.fmu_dir, initialisation_probe=o.initialisation_probe)
+    checkpoints = prepare(system, out, o.save_state_at, o.resume_from)
     lock = FolderLock(out)
-    asked = {"command": list(command) if command is not None else None,
+    asked = {"command": list(o.command) if o.command is not None else None,
              "overrides": list(sc.overrides),
-             "warnings": [_bare(p) for p in system.problems if p.severity == "warning"] if warnings is None else list(warnings)}
-    execution = Execution(system, out, profile=profile, progress=progress, warn=warn, checkpoints=checkpoints,
-                          needed_columns=run_outputs.needed_columns(sc), results_csv=results_csv, observer=observer,
-                          on_abandon=_when_abandoned(out, system, plots, asked, lock, on_abandon))
-    if results_csv:
-        raise_if_errors(output_problems(system, execution.plan, allow_large_output), f"{sc.path}: results too large")
+             "warnings": [_bare(p) for p in system.problems if p.severity == "warning"] if o.warnings is None else list(o.warnings)}
+    execution = Execution(system, out, profile=o.profile, progress=o.progress, warn=o.warn, checkpoints=checkpoints,
+                          needed_columns=run_outputs.needed_columns(sc), results_csv=o.results_csv, observer=o.observer,
+                          on_abandon=_when_abandoned(out, system, o.plots, asked, lock, o.on_abandon))
+    if o.results_csv:
+        raise_if_errors(output_problems(system, execution.plan, o.allow_large_output), f"{sc.path}: results too large")
     with lock:  # one run per folder: a second one is refused (InputError) before touching it
         run_outputs.prepare(out, sc)
         try:
@@ -272,7 +302,7 @@ def run_scenario(scenario: Scenario | Path | str, out_dir: Path | str | None = N
             raise
         try:
             with deferred():  # a signal now waits until every output is written
-                doc = run_outputs.finish(out, system, res, plots=plots, asked=asked)
+                doc = run_outputs.finish(out, system, res, plots=o.plots, asked=asked)
         finally:
             if res.store is not None:  # later reads of res.execution go to results.csv
                 res.store.remove()
@@ -310,7 +340,7 @@ def _bare(problem) -> str:
 
 
 def read_checkpoint(path: Path | str) -> dict[str, Any]:
-    """The manifest of a checkpoint file written by ``run_scenario(save_state_at=...)``: time,
+    """The manifest of a checkpoint file written by ``RunOptions(save_state_at=...)``: time,
     step index, the scenario's path, content and SHA-256, each component's FMU, GUID, SHA-256 and
     state size (docs/checkpoints.md). InputError if the file is not a readable checkpoint."""
     from .engine.checkpoint import read

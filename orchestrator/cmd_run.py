@@ -300,13 +300,13 @@ def run(args) -> int:
             return exc.exit_code
 
     try:
-        res = api.run_scenario(sc, out, fmu_dir=args.fmu_dir, progress=prog, profile=args.profile,
-                               plots=not args.no_plots, warn=warn, builder=cli_builder,
-                               save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
-                               allow_large_output=args.allow_large_output, observer=live.feed if live else None,
-                               command=["uavcosim", *getattr(args, "argv", ["run", args.scenario])],
-                               warnings=[str(p).removeprefix("warning: ") for p in v.problems if p.severity == "warning"],
-                               on_abandon=abandoned)
+        options = api.RunOptions(fmu_dir=args.fmu_dir, builder=cli_builder, plots=not args.no_plots, profile=args.profile,
+                                 allow_large_output=args.allow_large_output,
+                                 save_state_at=[t for ts in args.save_state_at for t in ts], resume_from=args.resume_from,
+                                 progress=prog, warn=warn, observer=live.feed if live else None, on_abandon=abandoned,
+                                 command=["uavcosim", *getattr(args, "argv", ["run", args.scenario])],
+                                 warnings=[str(p).removeprefix("warning: ") for p in v.problems if p.severity == "warning"])
+        res = api.run_scenario(sc, out, options)
     except BaseException as exc:
         prog.close()
         if live is not None:  # the page says so too, and gets the time to show it

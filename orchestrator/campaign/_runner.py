@@ -55,4 +55,4 @@ def run_point(scenario: Path | str, overrides: dict[str, Any], fmus: dict[str, s
     initialisation probe is left out: prepare probed each kind of point once (a probe is a process
     per component, which would cost more than a flight's run); a refused point is a failed row."""
     sc = api.with_fmus(load_point(scenario, overrides), fmus)
-    return api.run_scenario(sc, out_dir, plots=False, results_csv=results_csv, initialisation_probe=False).metrics
+    return api.run_scenario(sc, out_dir, api.RunOptions(plots=False, results_csv=results_csv, initialisation_probe=False)).metrics

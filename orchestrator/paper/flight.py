@@ -145,7 +145,7 @@ def replay(m: FlightManifest, scheme: str, row: dict, out_dir: Path, *, reuse: b
     else:
         overrides = {m.seed_key: seed} | ({"simulation.stop_time": m.stop_time} if m.stop_time is not None else {})
         sc = api.load_scenario(m.scenario(m.seed_scenario, scheme), overrides=overrides)
-        res = api.run_scenario(sc, out_dir, plots=False, builder=builder, fmu_dir=fmu_dir)
+        res = api.run_scenario(sc, out_dir, api.RunOptions(plots=False, builder=builder, fmu_dir=fmu_dir))
         metrics, status, t_end = res.metrics, res.status, res.t_end
         marker.write_text(json.dumps({"seed": seed, "scenario": str(sc.path)}) + "\n", encoding="utf-8")
     again = table.flatten(metrics.get("metrics") or {})
@@ -166,7 +166,7 @@ def name_unnamed_flags(m: FlightManifest, seeds: CampaignRows, runs_dir: Path, *
         seed = int(row[m.seed_key])
         overrides = {m.seed_key: seed} | ({"simulation.stop_time": m.stop_time} if m.stop_time is not None else {})
         sc = api.load_scenario(m.scenario(m.seed_scenario, scheme), overrides=overrides)
-        res = api.run_scenario(sc, runs_dir / f"crash_{scheme}", plots=False, builder=builder, fmu_dir=fmu_dir, results_csv=False)
+        res = api.run_scenario(sc, runs_dir / f"crash_{scheme}", api.RunOptions(plots=False, builder=builder, fmu_dir=fmu_dir, results_csv=False))
         line = next((w for w in reversed(res.metrics.get("warnings") or []) if st.FLAG_RE.search(w)), None)
         if line is not None:
             out[scheme] = (seed, line[line.index("crash flag"):] if "crash flag" in line else line)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from _e2e import ROOT, uavcosim
 
-from uavcosim.api import load_scenario, read_checkpoint, run_scenario
+from uavcosim.api import RunOptions, load_scenario, read_checkpoint, run_scenario
 from uavcosim.cmd_build import ensure_built
 from uavcosim.errors import InputError
 
@@ -23,7 +23,7 @@ CATALOGUE = ROOT / "scenarios" / "examples" / "fault_catalogue.toml"
 def _run(scenario, out, **kw):
     stop = kw.pop("stop_time")
     sc = load_scenario(scenario, stop_time=stop, overrides=kw.pop("overrides", ()))
-    res = run_scenario(sc, out, fmu_dir=kw.pop("fmu_dir", FMU_DIR), plots=False, builder=ensure_built, **kw)
+    res = run_scenario(sc, out, RunOptions(fmu_dir=kw.pop("fmu_dir", FMU_DIR), plots=False, builder=ensure_built, **kw))
     assert res.status == "complete", res.message
     return res
 
@@ -117,7 +117,7 @@ def test_a_resume_against_another_scenario_or_fmu_is_refused_naming_it(catalogue
     with zipfile.ZipFile(other / "AttitudeCAS.fmu", "a") as z:
         z.comment = b"another build"
     with pytest.raises(InputError) as e:
-        run_scenario(load_scenario(CATALOGUE, stop_time=20.0), tmp_path / "c", fmu_dir=other, plots=False, resume_from=ckpt)
+        run_scenario(load_scenario(CATALOGUE, stop_time=20.0), tmp_path / "c", RunOptions(fmu_dir=other, plots=False, resume_from=ckpt))
     assert "component 'attitude'" in str(e.value) and "file SHA-256" in str(e.value)
     assert not (tmp_path / "c" / "results.csv").exists()  # refused before anything ran
 
@@ -158,7 +158,7 @@ def test_a_save_time_the_run_does_not_reach_is_reported(tmp_path):
     scenario = tmp_path / "catalogue_positions.toml"
     scenario.write_text(f'extends = "{CATALOGUE.as_posix()}"\n[record]\nvariables = ["trajectory.z_ref", "plant.z"]\n')
     sc = load_scenario(scenario, stop_time=3.0, overrides=["simulation.divergence_bound=0.7"])
-    res = run_scenario(sc, tmp_path, fmu_dir=FMU_DIR, plots=False, builder=ensure_built, save_state_at=[1.0, 2.9], warn=warnings.append)
+    res = run_scenario(sc, tmp_path, RunOptions(fmu_dir=FMU_DIR, plots=False, builder=ensure_built, save_state_at=[1.0, 2.9], warn=warnings.append))
     assert res.status == "diverged" and [p.rsplit("/", 1)[-1] for p in res.metrics["checkpoints"]] == ["checkpoint_1s.zip"]
     assert "no checkpoint at t = 2.9 s: the run ended at t = 2.445 s" in warnings
     assert not (tmp_path / "checkpoint_2.9s.zip").exists()

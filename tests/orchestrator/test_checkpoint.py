@@ -134,11 +134,11 @@ def test_a_file_that_is_not_a_checkpoint_is_refused_naming_it(tmp_path):
 def test_saving_with_fmus_that_cannot_serialise_their_state_names_them(write_scenario, tmp_path):
     from test_master import FAULT_BASE  # three plain pythonfmu FMUs, which declare no state capabilities
 
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     p = write_scenario(FAULT_BASE)
     with pytest.raises(InputError) as e:
-        run_scenario(p, tmp_path / "o", plots=False, save_state_at=[0.05])
+        run_scenario(p, tmp_path / "o", RunOptions(plots=False, save_state_at=[0.05]))
     msg = str(e.value)
     assert msg.startswith("--save-state-at: ") and "component 's'" in msg and "component 'a'" in msg
     assert 'canGetAndSetFMUstate="false" and canSerializeFMUstate="false"' in msg

@@ -116,7 +116,7 @@ def _bare_scenario(tmp_path):
 def test_missing_builtin_calls_the_injected_builder(tmp_path, tfmus):
     import shutil
 
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     calls = []
 
@@ -126,7 +126,7 @@ def test_missing_builtin_calls_the_injected_builder(tmp_path, tfmus):
         shutil.copy(tfmus["Source"], out_dir / "Source.fmu")
 
     fmu_dir = tmp_path / "fmus"
-    run = run_scenario(_bare_scenario(tmp_path), tmp_path / "out", fmu_dir=fmu_dir, plots=False, builder=builder)
+    run = run_scenario(_bare_scenario(tmp_path), tmp_path / "out", RunOptions(fmu_dir=fmu_dir, plots=False, builder=builder))
     assert calls == [(["Source"], fmu_dir)] and run.status == "complete"
     assert run.metrics["status"] == "complete" and run.out_dir == tmp_path / "out"
 
@@ -134,7 +134,7 @@ def test_missing_builtin_calls_the_injected_builder(tmp_path, tfmus):
 def test_with_fmus_runs_a_bare_component_from_a_given_file_and_names_bad_swaps(tmp_path, tfmus):
     import shutil
 
-    from uavcosim.api import load_scenario, run_scenario, with_fmus
+    from uavcosim.api import RunOptions, load_scenario, run_scenario, with_fmus
     from uavcosim.errors import InputError
 
     sc = load_scenario(_bare_scenario(tmp_path))
@@ -144,7 +144,7 @@ def test_with_fmus_runs_a_bare_component_from_a_given_file_and_names_bad_swaps(t
     swapped = with_fmus(sc, {"s": shipped})
     assert swapped.components["s"].resolve_fmu(tmp_path / "none") == shipped.resolve()
     assert sc.components["s"].builtin == "Source"  # the original is untouched
-    run = run_scenario(swapped, tmp_path / "out", fmu_dir=tmp_path / "none", plots=False)  # no builder, no build dir
+    run = run_scenario(swapped, tmp_path / "out", RunOptions(fmu_dir=tmp_path / "none", plots=False))  # no builder, no build dir
     assert run.status == "complete"
     with pytest.raises(InputError, match=r"no component named 'ss' \(did you mean 's'\?\)"):
         with_fmus(sc, {"ss": shipped})
@@ -153,11 +153,11 @@ def test_with_fmus_runs_a_bare_component_from_a_given_file_and_names_bad_swaps(t
 
 
 def test_missing_builtin_without_builder_says_build_first(tmp_path):
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
     from uavcosim.errors import InputError
 
     with pytest.raises(InputError, match=r"Source not found in .*none; run `uavcosim build` first"):
-        run_scenario(_bare_scenario(tmp_path), tmp_path / "o", fmu_dir=tmp_path / "none", plots=False)
+        run_scenario(_bare_scenario(tmp_path), tmp_path / "o", RunOptions(fmu_dir=tmp_path / "none", plots=False))
 
 
 def test_cli_builder_is_the_one_adapter_of_uavcosim_fmus():
@@ -193,13 +193,20 @@ def test_progress_lines_on_a_pipe():
     assert quiet.getvalue() == ""
 
 
-def test_api_refuses_overrides_for_an_already_validated_scenario(tmp_path, tfmus):
-    from uavcosim.api import load_scenario, run_scenario
+def test_run_scenario_takes_its_options_in_one_object(tmp_path, tfmus):
+    """The options are a RunOptions (an execution configuration); overrides belong to loading."""
+    from dataclasses import replace
+
+    from uavcosim.api import RunOptions, load_scenario, run_scenario
 
     p = tmp_path / "s.toml"
     p.write_text(SCEN.replace("{Source}", str(tfmus["Source"])).replace("{Copy}", str(tfmus["Copy"])))
-    with pytest.raises(TypeError, match="pass them to load_scenario"):
-        run_scenario(load_scenario(p), tmp_path / "o", overrides=["a.gain=2"])
+    quick = RunOptions(plots=False, results_csv=False)
+    res = run_scenario(load_scenario(p, overrides=["a.gain=2"]), tmp_path / "o", replace(quick, profile=True))
+    assert res.status == "complete" and "profile" in res.metrics and not (tmp_path / "o" / "results.csv").exists()
+    assert res.metrics["overrides"] == ["a.gain=2"]
+    with pytest.raises(TypeError):
+        run_scenario(p, tmp_path / "o2", plots=False)  # the old keywords are gone
 
 
 def test_summary_prints_a_step_response_as_rise_peak_and_overshoot(tmp_path):

@@ -15,7 +15,7 @@ import random
 import numpy as np
 import pytest
 
-from uavcosim.api import load_scenario, run_scenario
+from uavcosim.api import RunOptions, load_scenario, run_scenario
 
 RUNS = 240
 SEED = 20261215
@@ -87,7 +87,7 @@ def test_fault_schedules(batch, tfmus, tmp_path):
         path = tmp_path / f"s{i}.toml"
         path.write_text(text, encoding="utf-8")
         out = tmp_path / f"o{i}"
-        res = run_scenario(load_scenario(path), out, plots=False)  # must not raise, whatever the schedule
+        res = run_scenario(load_scenario(path), out, RunOptions(plots=False))  # must not raise, whatever the schedule
         where = f"batch {batch} run {i}: {path.read_text()}\n-> {res.status}: {res.message}"
         counts[res.status] += 1
         rows = _rows(out / "results.csv")

@@ -173,10 +173,10 @@ def test_two_builds_of_one_fmu_run_side_by_side_when_isolated(write_scenario, tm
 def test_checkpoints_with_isolated_components_ask_only_for_the_state_capabilities(write_scenario, tmp_path):
     """An isolated FMU's state crosses its worker's socket; what is refused is an FMU that cannot
     serialise its state, isolated or not, before anything runs."""
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     with pytest.raises(InputError) as e:
-        run_scenario(_scenario(write_scenario, a='isolation = "process"'), tmp_path / "o", plots=False, save_state_at=[0.1])
+        run_scenario(_scenario(write_scenario, a='isolation = "process"'), tmp_path / "o", RunOptions(plots=False, save_state_at=[0.1]))
     msg = str(e.value)
     assert msg.startswith("--save-state-at: ") and "component 'a'" in msg and "isolation" not in msg
     assert 'canGetAndSetFMUstate="false" and canSerializeFMUstate="false"' in msg
@@ -198,12 +198,12 @@ def test_fmu_states_cross_the_socket_in_chunks_and_resume_bit_for_bit(tmp_path, 
     p.write_text(f'extends = "{repo / "scenarios/paper/nas_nominal.toml"}"\n[simulation]\nstop_time = 0.2\n'
                  '[components.plant]\nisolation = "process"\n[components.attitude]\nisolation = "process"\n')
     kw = {"fmu_dir": repo / "build" / "fmus", "plots": False}
-    plain = api.run_scenario(api.load_scenario(p), tmp_path / "plain", **kw)
-    saving = api.run_scenario(api.load_scenario(p), tmp_path / "saving", save_state_at=[0.1], **kw)
+    plain = api.run_scenario(api.load_scenario(p), tmp_path / "plain", api.RunOptions(**kw))
+    saving = api.run_scenario(api.load_scenario(p), tmp_path / "saving", api.RunOptions(save_state_at=[0.1], **kw))
     ckpt = tmp_path / "saving" / "checkpoint_0.1s.zip"
     sizes = {name: c["state_bytes"] for name, c in api.read_checkpoint(ckpt)["components"].items()}
     assert sizes["plant"] > 64 * 10 and sizes["attitude"] > 64 * 10, sizes
-    resumed = api.run_scenario(api.load_scenario(p), tmp_path / "resumed", resume_from=ckpt, **kw)
+    resumed = api.run_scenario(api.load_scenario(p), tmp_path / "resumed", api.RunOptions(resume_from=ckpt, **kw))
     assert plain.status == saving.status == resumed.status == "complete", resumed.message
     expected = (tmp_path / "plain" / "results.csv").read_bytes()
     assert (tmp_path / "saving" / "results.csv").read_bytes() == expected

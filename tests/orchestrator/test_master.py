@@ -298,11 +298,11 @@ def test_stuck_and_schedule(write_scenario):
 
 
 def test_failure_keeps_rows_and_marks_failed(write_scenario, tmp_path):
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     p = write_scenario(FAULT_BASE.replace("[components.b]", "[components.b]\nparameters = { fail_at = 0.05 }"))
     out = tmp_path / "fail"
-    res = run_scenario(p, out, plots=False).execution
+    res = run_scenario(p, out, RunOptions(plots=False)).execution
     assert res.status == "failed"
     assert "component 'b'" in res.message and "t = 0.05" in res.message and "deliberate failure" in res.message
     lines = (out / "results.csv").read_text().splitlines()
@@ -314,10 +314,10 @@ def test_failure_keeps_rows_and_marks_failed(write_scenario, tmp_path):
 
 
 def test_divergence_stops_the_run(write_scenario, tmp_path):
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     p = write_scenario(FAULT_BASE.replace("step = 0.01", "step = 0.01\ndivergence_bound = 4.5"))
-    run = run_scenario(p, tmp_path / "div", plots=False)
+    run = run_scenario(p, tmp_path / "div", RunOptions(plots=False))
     res, data = run.execution, run.metrics
     assert res.status == "diverged"
     assert "'s.y' = 5.0 at t = 0.04" in res.message
@@ -326,7 +326,7 @@ def test_divergence_stops_the_run(write_scenario, tmp_path):
 
 
 def test_complete_run_writes_everything(write_scenario, tmp_path):
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
     from uavcosim.results import read_results
 
     p = write_scenario(FAULT_BASE + """
@@ -343,7 +343,7 @@ def test_complete_run_writes_everything(write_scenario, tmp_path):
     true_values = { "a.y" = 3.0 }
     """)
     out = tmp_path / "ok"
-    run = run_scenario(p, out, profile=True)
+    run = run_scenario(p, out, RunOptions(profile=True))
     res = run.execution
     assert res.status == "complete" and run.metrics["status"] == "complete"
     cols, arr = read_results(out / "results.csv")
@@ -403,7 +403,7 @@ def test_role_names_in_connections_and_columns(write_scenario):
 
 
 def test_interrupt_keeps_rows_and_reraises(write_scenario, tmp_path):
-    from uavcosim.api import run_scenario
+    from uavcosim.api import RunOptions, run_scenario
 
     def progress(k, n):
         if k >= 5:
@@ -412,7 +412,7 @@ def test_interrupt_keeps_rows_and_reraises(write_scenario, tmp_path):
     p = write_scenario(FAULT_BASE.replace("stop_time = 0.1", "stop_time = 2.0"))
     out = tmp_path / "int"
     with pytest.raises(KeyboardInterrupt):
-        run_scenario(p, out, plots=False, progress=progress)
+        run_scenario(p, out, RunOptions(plots=False, progress=progress))
     assert json.loads((out / "metrics.json").read_text())["status"] == "failed"
     assert (out / "INCOMPLETE").exists()
     assert len((out / "results.csv").read_text().splitlines()) >= 1 + 5

@@ -172,7 +172,7 @@ def test_a_run_whose_sends_all_fail_completes_and_warns_once(write_scenario, tmp
     monkeypatch.setattr(mavlink.socket, "socket", RefusingSocket)
     path = write_scenario(SCENARIO.replace("{mavlink}", POSE_ON_SOURCE + '\nurl = "udpout:127.0.0.1:9"\nrate_hz = 50'))
     warnings = []
-    res = api.run_scenario(path, tmp_path / "out", plots=False, warn=warnings.append)
+    res = api.run_scenario(path, tmp_path / "out", api.RunOptions(plots=False, warn=warnings.append))
     block = res.metrics["mavlink"]
     assert res.status == "complete" and res.execution.rows == 21
     assert block["rows"] == 11 and block["every_steps"] == 2 and block["rate_hz"] == pytest.approx(50)  # t = 0, 0.02, .., 0.2

@@ -214,7 +214,7 @@ def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
     import gc
 
     frozen = []
-    res = api.run_scenario(path, tmp_path / "out", plots=False, progress=lambda k, n: frozen.append(gc.get_freeze_count()))
+    res = api.run_scenario(path, tmp_path / "out", api.RunOptions(plots=False, progress=lambda k, n: frozen.append(gc.get_freeze_count())))
     assert min(frozen) > 0 and gc.get_freeze_count() == 0  # the collector skips the old objects while pacing, then not
     block = json.loads((tmp_path / "out" / "metrics.json").read_text())["realtime"]
     assert res.status == "complete" and block == res.metrics["realtime"]
@@ -224,7 +224,8 @@ def test_a_paced_run_writes_its_realtime_block(write_scenario, tfmus, tmp_path):
     slow = block["busy_per_step_s"] > block["budget_per_step_s"]
     assert ("did NOT keep up" in summary(res.metrics, tmp_path)) == bool(block["steps_late"] or slow)
     assert "realtime   x10: 51 steps released" in summary(res.metrics, tmp_path)
-    unpaced = api.run_scenario(path, tmp_path / "out2", plots=False, overrides={"simulation.realtime": False})
+    unpaced = api.run_scenario(api.load_scenario(path, overrides={"simulation.realtime": False}), tmp_path / "out2",
+                               api.RunOptions(plots=False))
     assert "realtime" not in unpaced.metrics and "\nrealtime " not in summary(unpaced.metrics, tmp_path)
 
 
@@ -242,11 +243,11 @@ def test_pacing_works_with_isolated_components(write_scenario, tfmus, tmp_path):
         [components.c]
         fmu = "{tfmus['Copy']}"
     """)
-    res = api.run_scenario(path, tmp_path / "out", plots=False)
+    res = api.run_scenario(path, tmp_path / "out", api.RunOptions(plots=False))
     block = res.metrics["realtime"]
     assert res.status == "complete" and block["steps"] == 21 and block["elapsed_s"] >= block["expected_s"] - 1e-9
-    plain = api.run_scenario(path, tmp_path / "plain", plots=False,
-                             overrides={"simulation.realtime": False, "simulation.isolation": "none"})
+    plain = api.run_scenario(api.load_scenario(path, overrides={"simulation.realtime": False, "simulation.isolation": "none"}),
+                             tmp_path / "plain", api.RunOptions(plots=False))
     assert "realtime" not in plain.metrics
     assert np.array_equal(res.execution.data, plain.execution.data) and res.execution.column("c.y")[-1] > 0  # pacing changes no value
 
@@ -262,7 +263,7 @@ def test_a_run_that_cannot_keep_up_warns_in_metrics_json(write_scenario, tfmus, 
         fmu = "{tfmus['Source']}"
     """)
     said = []
-    res = api.run_scenario(path, tmp_path / "out", plots=False, warn=said.append)
+    res = api.run_scenario(path, tmp_path / "out", api.RunOptions(plots=False, warn=said.append))
     doc = json.loads((tmp_path / "out" / "metrics.json").read_text())
     block = doc["realtime"]
     assert res.status == "complete" and block["overruns"] == 50 and block["busy_per_step_s"] > block["budget_per_step_s"]

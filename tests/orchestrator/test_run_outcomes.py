@@ -7,7 +7,7 @@ import csv
 import json
 from pathlib import Path
 
-from uavcosim.api import check_scenario, load_scenario, run_scenario
+from uavcosim.api import RunOptions, check_scenario, load_scenario, run_scenario
 from uavcosim.cli import main
 from uavcosim.engine import Execution
 from uavcosim.run_outputs import needed_columns
@@ -31,7 +31,7 @@ def _times(out: Path) -> list[float]:
 
 
 def test_a_component_that_ends_the_simulation_ends_the_run_terminated(misbehaver, tmp_path):
-    res = run_scenario(_misbehaver_scenario(tmp_path, misbehaver, 3), tmp_path / "out", plots=False)
+    res = run_scenario(_misbehaver_scenario(tmp_path, misbehaver, 3), tmp_path / "out", RunOptions(plots=False))
     assert res.status == "terminated", res.message
     assert "component 'm'" in res.message and "t = 0.05 s" in res.message
     assert _times(tmp_path / "out") == [k * 0.005 for k in range(11)]  # every row up to t = 0.05 s, that one included
@@ -40,7 +40,7 @@ def test_a_component_that_ends_the_simulation_ends_the_run_terminated(misbehaver
 
 
 def test_a_discard_without_terminated_fails_naming_the_last_successful_time(misbehaver, tmp_path):
-    res = run_scenario(_misbehaver_scenario(tmp_path, misbehaver, 4), tmp_path / "out", plots=False)
+    res = run_scenario(_misbehaver_scenario(tmp_path, misbehaver, 4), tmp_path / "out", RunOptions(plots=False))
     assert res.status == "failed"
     assert "fmi2LastSuccessfulTime = 0.0525 s" in res.message
     assert _times(tmp_path / "out") == [k * 0.005 for k in range(10)]
@@ -70,7 +70,7 @@ def test_a_run_with_results_csv_keeps_no_rows_in_memory_and_the_same_metrics(wri
     from uavcosim import metrics
 
     sc = load_scenario(write_scenario(LONG))
-    res = run_scenario(sc, tmp_path / "out", plots=False)
+    res = run_scenario(sc, tmp_path / "out", RunOptions(plots=False))
     assert res.execution.rows_in_memory is None and res.execution.rows == 1201
     assert not list((tmp_path / "out").glob(".columns-*"))  # the store is removed after the run
     system = load_system(sc)
@@ -86,8 +86,8 @@ def test_a_run_without_results_csv_writes_none_and_has_the_same_metrics(write_sc
     """results_csv=False (campaign runs that keep no folder): no writer, no file, metrics.json and
     fault_events.csv as with the file; the size limit of results.csv does not apply."""
     sc = load_scenario(write_scenario(LONG))
-    with_csv = run_scenario(sc, tmp_path / "csv", plots=False)
-    without = run_scenario(sc, tmp_path / "none", plots=False, results_csv=False)
+    with_csv = run_scenario(sc, tmp_path / "csv", RunOptions(plots=False))
+    without = run_scenario(sc, tmp_path / "none", RunOptions(plots=False, results_csv=False))
     assert sorted(p.name for p in (tmp_path / "none").iterdir()) == ["fault_events.csv", "metrics.json"]
     assert without.metrics["metrics"] == with_csv.metrics["metrics"] and without.metrics["steps"] == 1200
     assert without.execution.results_csv is None and without.status == "complete"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from uavcosim.api import load_scenario, run_scenario
+from uavcosim.api import RunOptions, load_scenario, run_scenario
 from uavcosim.engine import Execution
 from uavcosim.system import load_system
 
@@ -46,7 +46,7 @@ def _scenario(write_scenario, stair: Path, extra: str = "", isolation: str = "no
 def test_stair_keeps_the_row_where_it_ended_the_same_rows_as_fmpy(write_scenario, stair, tmp_path):
     ref = simulate_fmu(str(stair), stop_time=10.0, output_interval=0.01, logger=lambda *a: None)
     assert ref["time"][-1] == 9.0 and ref["counter"][-1] == 10  # what fmpy keeps
-    res = run_scenario(_scenario(write_scenario, stair), tmp_path / "out", plots=False)
+    res = run_scenario(_scenario(write_scenario, stair), tmp_path / "out", RunOptions(plots=False))
     assert res.status == "terminated", res.message
     assert "ended the simulation at t = 9 s" in res.message and "fmi2LastSuccessfulTime = 9 s" in res.message
     data = res.execution.data

@@ -268,7 +268,7 @@ def run(args) -> int:
 
     out = Path(args.out) if args.out else default_out_dir(args.scenario)
     quiet = args.quiet
-    prog = Progress(label=Path(args.scenario).stem, enabled=not quiet)
+    prog = Progress(label=Path(args.scenario).stem, enabled=not quiet)  # its step once the scenario is loaded
     warn = None if quiet else (lambda msg: print(f"uavcosim run: warning: {msg}", file=sys.stderr))
     import faulthandler
 
@@ -283,6 +283,7 @@ def run(args) -> int:
                            isolation=args.isolation)
     raise_if_errors(v.problems, f"{args.scenario}: invalid scenario")
     sc = v.scenario
+    prog.step = sc.step
     if not quiet:
         for p in v.problems:
             print(f"uavcosim run: {p}", file=sys.stderr)

@@ -1,4 +1,6 @@
-"""The campaign's progress line on stderr: done/total, counts by status, elapsed time and an estimate of the rest."""
+"""The campaign's progress line on stderr: done/total, counts by status, elapsed time, the rate
+(runs per minute, this invocation's) and an estimate of the rest (why not tqdm or rich:
+uavcosim/progress.py)."""
 from __future__ import annotations
 
 import math
@@ -35,8 +37,9 @@ class CampaignProgress(Progress):
         statuses = sorted(self.counts, key=lambda s: STATUS_ORDER.index(s) if s in STATUS_ORDER else 99)
         counts = "  ".join(f"{s} {self.counts[s]}" for s in statuses)
         eta_text = "eta -" if math.isnan(eta) else f"eta {eta:.0f} s"
+        rate = f"{60 * ran / elapsed:.3g} runs/min, " if ran and elapsed > 0 else ""
         return (f"{self.label} [{'#' * fill}{'.' * (self.width - fill)}] {done}/{self.total}  {counts}  "
-                f"| {elapsed:.0f} s, {eta_text}")
+                f"| {elapsed:.0f} s, {rate}{eta_text}")
 
     def update(self, status: str) -> None:
         self.counts[status] = self.counts.get(status, 0) + 1

@@ -15,5 +15,5 @@ def test_line_counts_statuses_and_estimates_from_this_invocation_only():
         p.update(s)
     line = p.line()
     assert "5/10" in line and "complete 3  failed 1  crashed 1" in line
-    assert "eta 5 s" in line  # 2 runs in 2 s, 5 left
+    assert "eta 5 s" in line and "60 runs/min" in line  # 2 runs in 2 s, 5 left
     assert out.getvalue().count("\n") >= 1  # not a TTY: whole lines

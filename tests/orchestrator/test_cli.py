@@ -187,6 +187,10 @@ def test_progress_lines_on_a_pipe():
     p.close()
     lines = buf.getvalue().splitlines()
     assert len(lines) == 11 and lines[0].startswith("x 0%") and lines[-1].startswith("x 100%")
+    assert lines[0].endswith("rate -)") and lines[-1].endswith("steps/s)")
+    paced = Progress("y", stream=io.StringIO(), step=0.005)
+    paced.first = (0, 0.0)
+    assert paced.rate(2000, 2.0) == "x5 real time"  # 10 s simulated in 2 s
     quiet = io.StringIO()
     q = Progress("x", stream=quiet, enabled=False)
     q(50, 100)

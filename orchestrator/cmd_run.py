@@ -56,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--live", nargs="?", type=_port_arg, const=LIVE_PORT, metavar="PORT",
                    help=f"serve live plots of the run's [[plots]] at http://127.0.0.1:PORT/ while it goes (default port "
                         f"{LIVE_PORT}; 0: a free one); afterwards OUT/live.html is the page as it ended, and the server stays until "
-                        "Enter on a terminal, elsewhere until the open pages show the end (at most 30 s; docs/live.md)")
+                        "Enter on a terminal, elsewhere until the open pages have shown the end (docs/live.md)")
     p.add_argument("--resume-from", metavar="CHECKPOINT",
                    help="continue the run from a checkpoint of the same scenario and FMUs, bit-identically "
                         "(results.csv and metrics cover the whole run)")
@@ -76,7 +76,8 @@ def _open_live(system, port: int | None):
 def _linger(live) -> None:
     """After the summary, the end of the run must reach the open pages: on a terminal the page
     stays until Enter (a fast run can be looked at); elsewhere (scripts, services, CI) the server
-    keeps serving until every open page has shown the end, at most ``live.LINGER_S`` seconds."""
+    keeps serving until every open page has shown the end (one that shows nothing new for
+    ``live.LINGER_S`` seconds is given up)."""
     from .live import LINGER_S
 
     try:
@@ -86,8 +87,8 @@ def _linger(live) -> None:
         pass
     finally:
         if not live.close(wait=LINGER_S):
-            print(f"uavcosim run: an open live page had not shown the end of the run after {LINGER_S:g} s; "
-                  "the final page is in the run's folder", file=sys.stderr)
+            print(f"uavcosim run: an open live page showed nothing new for {LINGER_S:g} s and was given up before it "
+                  "showed the end of the run; the final page is in the run's folder", file=sys.stderr)
 
 
 def _save_page(live, out: Path) -> None:

@@ -11,9 +11,10 @@ from .feed import LiveFeed
 __all__ = ["LINGER_S", "STATIC_PAGE", "LiveFeed", "LiveView", "open_live_view"]
 
 
-# How long the server keeps serving after the run, when nobody is asked (not a terminal), for the
-# open pages to show the end: they may lag the run by seconds (a starved browser redraws slowly),
-# and the end of the run is the one thing a page must not miss. It stops as soon as they have.
+# After the run the server keeps serving until every open page has shown the end: a page may lag
+# the run by many seconds (a starved browser redraws slowly, and reads its socket as slowly), and
+# the end of the run is the one thing a page must not miss. It stops as soon as they have, or when
+# a page has shown nothing new for LINGER_S seconds (frozen, or gone without closing).
 LINGER_S = 30.0
 STATIC_PAGE = LIVE_PAGE  # the page as it ended, a standalone file in the run's folder (a later run removes it)
 
@@ -42,7 +43,7 @@ class LiveView:
 
     def close(self, wait: float = 0.0) -> bool:
         """Stop serving, after the open pages had their last batch (the end of the run, its
-        status) and, for up to ``wait`` s, showed it; True if they did."""
+        status) and showed it (a page that shows nothing new for ``wait`` s is given up); True if they did."""
         return self.page.stop(wait)
 
 

@@ -21,7 +21,8 @@ from ..plots import axis_label
 from .feed import LiveFeed
 
 PUSH_MS = 250  # a new batch of points four times a second, when the page has shown the last one
-ACK_TIMEOUT_S = 5.0  # a page that has not said so within this time gets the next batch anyway
+IN_FLIGHT = 2  # batches sent that the page has not shown yet, at most
+ACK_TIMEOUT_S = 30.0  # a page that has not said so within this time gets the next batch anyway
 HOST = "127.0.0.1"
 PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 
@@ -113,8 +114,9 @@ class LivePage:
                 ev.wait(timeout)
 
     def stop(self, wait: float = 0.0) -> bool:
-        """Stop serving after a last push to the open pages and, for up to ``wait`` seconds,
-        until each has shown it (:meth:`wait_seen`); True if they all did (or none was open)."""
+        """Stop serving after a last push to the open pages and until each has shown it, giving
+        up on a page that shows nothing new for ``wait`` seconds (:meth:`wait_seen`); True if
+        they all did (or none was open)."""
         if self._loop is None or self._thread is None:
             return True
         self.flush()
@@ -193,14 +195,16 @@ class LivePage:
         root.children.append(seen)
         doc.add_root(root)
         doc.title = f"uavcosim live: {self.title}"
-        state = {"i": 0, "events": 0, "sent": None, "sent_at": 0.0}
+        state = {"i": 0, "events": 0, "sent": [], "sent_at": 0.0}
 
         def push(force: bool = False) -> None:
-            # flow control: the next batch only once the page has shown the last one (its status
-            # came back), so a slow browser (software rendering on a loaded machine) never builds a
-            # backlog of seconds; it gets fewer, larger batches and always shows the present
+            # flow control: a new batch only while the page has shown one of the last
+            # IN_FLIGHT sent (its status came back), so a slow browser (software rendering on a
+            # loaded machine) never builds a backlog of seconds: it gets fewer, larger batches
+            # and shows the present; one batch in flight while it draws the other keeps it busy
             now = time.monotonic()
-            waiting = state["sent"] is not None and self._seen.get(doc) != state["sent"]
+            sent = state["sent"]
+            waiting = len(sent) == IN_FLIGHT and self._seen.get(doc) not in sent
             if waiting and not force and now - state["sent_at"] < ACK_TIMEOUT_S:
                 return
             block, state["i"] = feed.since(state["i"])
@@ -212,25 +216,31 @@ class LivePage:
                 for fig in figures:
                     fig.add_layout(Span(location=t, dimension="height", line_color="red", line_dash="dotted", line_width=1.5))
             state["events"] = len(times)
-            status.text = state["sent"] = self._status_text(feed)
+            status.text = self._status_text(feed)
+            state["sent"] = [*sent[-(IN_FLIGHT - 1):], status.text] if IN_FLIGHT > 1 else [status.text]
             state["sent_at"] = now
 
         doc.add_periodic_callback(push, PUSH_MS)
         self._sessions[doc] = push
         doc.on_session_destroyed(lambda _ctx, doc=doc: (self._sessions.pop(doc, None), self._seen.pop(doc, None)))
 
-    def wait_seen(self, timeout: float) -> bool:
+    def wait_seen(self, stall: float) -> bool:
         """Wait until every open page has shown the feed's current status (its end, after the
-        points before it: the page applies the server's messages in order), at most ``timeout``
-        seconds; True if they all did. A page that closes meanwhile is not waited for."""
-        deadline = time.monotonic() + timeout
-        while True:
-            want = self._status_text(self.feed)
-            if all(self._seen.get(doc) == want for doc in list(self._sessions)):
-                return True
-            if time.monotonic() >= deadline:
+        points before it: a page applies the server's messages in order); True if they all did.
+        A page that is slow but still showing new batches is waited for (a starved browser on a
+        loaded machine drains its backlog at its own pace, and the server must not stop with the
+        end still in its buffers); one that has shown nothing new for ``stall`` seconds (frozen,
+        gone) is given up. A page that closes meanwhile is not waited for."""
+        want = self._status_text(self.feed)
+        shown, since = dict(self._seen), time.monotonic()
+        while not all(self._seen.get(doc) == want for doc in list(self._sessions)):
+            now = time.monotonic()
+            if self._seen != shown:  # some page has shown a later batch: it is alive
+                shown, since = dict(self._seen), now
+            elif now - since >= stall:
                 return False
             time.sleep(0.1)
+        return True
 
     @staticmethod
     def _status_text(feed: LiveFeed) -> str:

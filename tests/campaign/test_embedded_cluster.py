@@ -26,6 +26,8 @@ def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed
     """Its workers are threads of this process (the runs are in the sandboxes): one sandbox process
     each, started with the cluster; Dask's frequent background work is turned down; closing the
     cluster stops the sandboxes."""
+    from distributed import Worker
+
     from uavcosim.campaign import worker
 
     started = cluster.ClusterStart(2, None)
@@ -34,7 +36,7 @@ def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed
         workers = list(local.workers.values())
         pids = [sb.proc.pid for sb in worker._idle if sb.proc is not None]
         seen = {
-            "in this process": all(w.__class__.__name__ == "Worker" for w in workers),
+            "in this process": all(isinstance(w, Worker) for w in workers),  # objects here, not Nannies of processes
             "profiler": any("profile" in w.periodic_callbacks for w in workers),
             "tick (s)": {w._tick_interval for w in [*workers, local.scheduler]},
             "allowed-failures": local.scheduler.allowed_failures,
@@ -53,6 +55,8 @@ def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed
 def test_the_sandboxes_started_with_the_cluster_are_the_ones_that_run_the_points(tmp_path):
     """Started from the campaign's own thread (a child dies with the thread that started it, and the
     start-up thread ends at once): the first tasks find them alive and use them."""
+    from distributed import Worker
+
     from uavcosim.campaign import worker
 
     started = cluster.ClusterStart(2, None)

@@ -61,8 +61,8 @@ def test_the_live_page_advances_while_the_run_goes_and_loads_nothing_from_outsid
             browser.wait_for(f"Bokeh.documents.length > 0 && {SOURCE}.t.length > 0", timeout=180)
             t1 = browser.evaluate(f"Math.max(...{SOURCE}.t)")
             shot1 = browser.screenshot(tmp_path / "live1.png")
-            time.sleep(3.0)
-            t2 = browser.evaluate(f"Math.max(...{SOURCE}.t)")
+            time.sleep(3.0)  # then until the page has more (a starved browser draws a batch in seconds)
+            t2 = browser.wait_for(f"(t => t > {t1 + 0.05} && t)(Math.max(...{SOURCE}.t))", timeout=180)
             shot2 = browser.screenshot(tmp_path / "live2.png")
             assert proc.poll() is None, "the run ended before the second screenshot: nothing shows that the page advances"
             assert t2 > t1 + 0.05, f"the plotted time did not advance: {t1} s, then {t2} s"
@@ -138,3 +138,31 @@ def test_the_end_of_a_run_reaches_the_page_without_a_terminal_and_stays_readable
     # the page as it ended, readable with no server: the whole flight up to the crash, and its end
     page = (out / "live.html").read_text()
     assert "crash flag" in page and f"t = {t_end:.3f} s of 30 s" in page and "cdn.bokeh.org" not in page
+
+
+def test_on_a_terminal_the_reason_is_printed_before_the_prompt(tmp_path):
+    """stdin a terminal (a pty here): the summary, ending with the FMU's reason, and the outcome
+    line come before the live view's 'press Enter' prompt, not after it."""
+    import os
+    import pty
+    import select
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "uavcosim.cli", "run", FLIGHT_CRASH, "--live", "0", "--out", tmp_path / "o",
+                             "--no-plots"], cwd=ROOT, stdin=slave, stdout=slave, stderr=slave)
+    os.close(slave)
+    text, deadline = "", time.monotonic() + 600
+    try:
+        while "press Enter" not in text:
+            assert time.monotonic() < deadline and proc.poll() is None, text[-3000:]
+            if select.select([master], [], [], 1.0)[0]:
+                text += os.read(master, 65536).decode(errors="replace")
+        os.write(master, b"\n")
+        assert proc.wait(120) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+    before = text[:text.index("press Enter")]
+    assert "FMU log    [WARNING] FlightSafety instance 'safety': crash flag" in before, before[-3000:]
+    assert "results up to t = " in before and "the live view's final page: " in before

@@ -217,7 +217,7 @@ class LivePage:
                     fig.add_layout(Span(location=t, dimension="height", line_color="red", line_dash="dotted", line_width=1.5))
             state["events"] = len(times)
             status.text = self._status_text(feed)
-            state["sent"] = [*sent[-(IN_FLIGHT - 1):], status.text] if IN_FLIGHT > 1 else [status.text]
+            state["sent"] = [*sent, status.text][-IN_FLIGHT:]
             state["sent_at"] = now
 
         doc.add_periodic_callback(push, PUSH_MS)

@@ -98,3 +98,17 @@ def test_an_address_reachable_from_the_network_is_said(tmp_path):
     said = exposure_warning("--scheduler", "tcp://10.0.0.5:8786")
     assert said and "reachable from the network" in said and "10.0.0.5" in said
     assert "every interface" in exposure_warning("--dashboard", ":8787")
+
+
+def test_the_campaign_command_says_so_before_it_starts(monkeypatch, capsys):
+    """The warning comes from `uavcosim campaign` itself (the cluster is not started here)."""
+    from uavcosim.campaign import engine
+    from uavcosim.cli import main
+
+    asked = {}
+    monkeypatch.setattr(engine, "run_campaign", lambda *a, **kw: asked.update(kw))
+    assert main(["campaign", "c.toml", "--dashboard", "0.0.0.0:8787", "--quiet"]) == 0
+    assert asked["dashboard"] == "0.0.0.0:8787"  # served as asked
+    assert "warning: --dashboard 0.0.0.0:8787: 0.0.0.0 is reachable from the network" in capsys.readouterr().err
+    assert main(["campaign", "c.toml", "--quiet"]) == 0
+    assert "reachable" not in capsys.readouterr().err  # the default, 127.0.0.1:8787

@@ -55,8 +55,6 @@ def test_the_embedded_cluster_is_quiet_and_has_a_sandbox_per_worker_until_closed
 def test_the_sandboxes_started_with_the_cluster_are_the_ones_that_run_the_points(tmp_path):
     """Started from the campaign's own thread (a child dies with the thread that started it, and the
     start-up thread ends at once): the first tasks find them alive and use them."""
-    from distributed import Worker
-
     from uavcosim.campaign import worker
 
     started = cluster.ClusterStart(2, None)

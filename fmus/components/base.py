@@ -186,6 +186,7 @@ class UavComponent(Fmi2Slave):
         self._real_settable: dict[int, str] = self._real_names  # until initialisation ends
         self._int_settable: dict[int, str] = self._int_names
         self._initialized = False
+        self._answer_in_initialisation(True)
         self._failure: Optional[str] = None
         # Non-finite values set through FMI, name -> value: checked once per step/initialisation
         # here, so components need no per-input checks on their hot path.
@@ -354,11 +355,7 @@ class UavComponent(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
-            self._check_nonfinite()
-            self._check_bounds()
-            self.check_parameters()
-            self.derive()
-            self.compute_outputs()
+            self._initial_outputs()
         except BaseException as exc:  # noqa: BLE001 -- every failure must become a message
             message = self._record_failure("initialisation", None, exc)
             if self._in_wrapper:
@@ -367,8 +364,46 @@ class UavComponent(Fmi2Slave):
         self._initialized = True
         self._set_settable()
 
+    def _answer_in_initialisation(self, on: bool) -> None:
+        """FMI 2.0: a value read in Initialization Mode is computed from the parameters and inputs set
+        so far. Engines that propagate initial values (libcosim, Ecos: rounds of get, transfer, set
+        before fmi2ExitInitializationMode) read outputs there; with what ``__init__`` declared they
+        would start the next component from stale values (docs/external-tools.md, "Initial
+        values"). Until initialisation ends, instance attributes stand in for the class's hot-path
+        getters; afterwards they are removed, so stepping pays nothing."""
+        d = self.__dict__
+        if on:
+            d["get_real"] = self._get_real_in_initialisation
+            d["get_integer"] = self._get_integer_in_initialisation
+        else:
+            d.pop("get_real", None)
+            d.pop("get_integer", None)
+
+    def _initial_outputs(self) -> None:
+        """Check what was set, then the outputs for the current parameters and inputs."""
+        self._check_nonfinite()
+        self._check_bounds()
+        self.check_parameters()
+        self.derive()
+        self.compute_outputs()
+
+    def _outputs_so_far(self) -> None:
+        try:
+            self._initial_outputs()
+        except BaseException:  # noqa: BLE001 -- exit_initialization_mode runs the same and reports it
+            pass
+
+    def _get_real_in_initialisation(self, vrs):
+        self._outputs_so_far()
+        return type(self).get_real(self, vrs)
+
+    def _get_integer_in_initialisation(self, vrs):
+        self._outputs_so_far()
+        return type(self).get_integer(self, vrs)
+
     def _set_settable(self) -> None:
         """After initialisation, fixed parameters can no longer be set."""
+        self._answer_in_initialisation(not self._initialized)
         if not self._initialized:
             self._real_settable, self._int_settable = self._real_names, self._int_names
             return

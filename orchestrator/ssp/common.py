@@ -6,8 +6,11 @@ NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 OSP_ANNOTATION = "com.opensimulationplatform"
+OMS_ANNOTATION = "org.openmodelica"  # OMSimulator's: it needs the root system's master and step
 PARAMETER_SET = "initial"
 FAULT_BLOCK = "FaultBlock"
 FAULT_BLOCK_EVENTS = 4

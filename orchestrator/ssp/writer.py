@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
+from ..engine.initial_values import consistent_inputs
 from ..errors import InputError
 from ..fmi.model_description import read_model_description, unit_of
 from ..model import FAULT_TYPES, FaultSpec, Scenario, resolve_fmu_dir
@@ -20,6 +21,7 @@ from .common import (
     FAULT_BLOCK_UNIT,
     FMU_TYPE,
     NS,
+    OMS_ANNOTATION,
     OSP_ANNOTATION,
     PARAMETER_SET,
     SSD_NAME,
@@ -131,9 +133,13 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
                          "describes FMI 2.0 components (its connector types have no Float32 or Int8..UInt64, and the importers "
                          "we export for, libcosim and Ecos, load FMI 2.0 only), so export-ssp does not include it. "
                          "Run the scenario itself with `uavcosim run`")
+    # connected inputs start where our initialisation put them: an engine that propagates nothing
+    # at initialisation then starts the same system state as ours (docs/external-tools.md)
+    inputs = consistent_inputs(system)
     comps: dict[str, _Comp] = {}
     for name, cm in system.components.items():
         values = {cm.lookup(role).name: value for role, value in cm.spec.start_values().items()}
+        values.update(inputs[name])
         comps[name] = _Comp(name, cm.path, cm.md, values, cm.step if cm.ratio > 1 else None)
     links, fault_blocks = _links(sc, system, comps, Path(resolve_fmu_dir(fmu_dir)) / f"{FAULT_BLOCK}.fmu")
     for a, av, b, bv in links:
@@ -180,6 +186,8 @@ def _links(sc: Scenario, system, comps: dict[str, _Comp], fb_path: Path) -> tupl
             inst = _instance_name(f.name, taken)
             fault_blocks[inst] = f.name
             # the block runs at the consumer's rate, like the orchestrator's fault on that connection
+            # its input starts like the consumer's (faults are not applied at initialisation)
+            params["u"] = comps[cd.name].values[vd.name]
             comps[inst] = _Comp(inst, fb_path, fb_md, params, comps[cd.name].step)
             links.append((prev[0], prev[1], inst, "u"))
             prev = (inst, "y")
@@ -211,6 +219,12 @@ def _ssd(sc: Scenario, comps: dict[str, _Comp], links) -> bytes:
     conns = _el(system, "ssd:Connections")
     for a, av, b, bv in links:
         _el(conns, "ssd:Connection", startElement=a, startConnector=av, endElement=b, endConnector=bv)
+    # OMSimulator refuses a system without its master ("[NewSystem] internal error"): its fixed-step
+    # master "oms-ma" at the macro step (and the scenario's tolerance, if it has one)
+    sim_info = _el(_el(_el(_el(system, "ssd:Annotations"), "ssc:Annotation", type=OMS_ANNOTATION), "oms:Annotations"),
+                   "oms:SimulationInformation")
+    _el(sim_info, "oms:FixedStepMaster", description="oms-ma", stepSize=_fmt_real(sc.step),
+        **({} if sc.tolerance is None else {"relativeTolerance": _fmt_real(sc.tolerance)}))
     if used_units:
         units = _el(root, "ssd:Units")
         for name in used_units:

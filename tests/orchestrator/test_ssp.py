@@ -53,7 +53,10 @@ def test_round_trip_nominal(tmp_path, fmu_dir):
     assert {str(c) for c in back.connections} == {str(c) for c in sc.connections}
     for name, spec in sc.components.items():
         b = back.components[name]
-        assert b.parameters == spec.start_values()
+        # the scenario's values, and every connected input at the value our initialisation gave it
+        inputs = {c.dst.variable for c in sc.connections if c.dst.component == name}
+        assert {k: v for k, v in b.parameters.items() if k not in inputs} == spec.start_values()
+        assert inputs <= set(b.parameters)
         assert type(b.parameters.get("alpha_discretisation", 0)) is int  # Integer stays Integer
         assert _sha(b.fmu_path.read_bytes()) == _sha(spec.resolve_fmu(fmu_dir).read_bytes())
         assert b.step is None
@@ -99,7 +102,9 @@ def test_round_trip_faults_become_fault_blocks(tmp_path, fmu_dir):
         assert f"attitude.tau_{a} -> plant.tau_{a}" not in conns
         assert f"attitude.tau_{a} -> fault_effectiveness_{a}.u" in conns
         assert f"fault_effectiveness_{a}.y -> plant.tau_{a}" in conns
-        assert back.components[f"fault_effectiveness_{a}"].parameters == {
+        params = back.components[f"fault_effectiveness_{a}"].parameters
+        assert params.pop("u") == back.components["plant"].parameters[f"tau_{a}"]  # starts like the plant's input
+        assert params == {
             "n_events": 3, "k0": 1.0, "b0": 0.0, "t1": 2.0, "k1": 0.7, "b1": 0.0,
             "t2": 5.0, "k2": 0.4, "b2": 0.0, "t3": 8.0, "k3": 0.1, "b3": 0.0}
     faulted = {f"attitude.tau_{a} -> plant.tau_{a}" for a in "pqr"}

@@ -1,10 +1,22 @@
 """Read an SSP 1.0 package into a scenario document (then validated like a TOML file's).
 
 Parsed with ``xml.etree`` (fmpy's ``read_ssd`` validates against the SSP schema and does not read
-the OSP annotations we need). The package is extracted once into a content-addressed directory
-under the system temp dir. Parameters come from every ``ssd:ParameterBinding`` (inline or
-``source=`` an ``.ssv`` file in the package), the macro step from ``osp:FixedStepAlgorithm``
-(else the scenario default 5 ms, with a warning), component steps from ``osp:StepSizeHint``.
+the tool annotations we need). The package is extracted once into a content-addressed directory
+under the system temp dir. Nothing the reader meets is dropped without a word: every element of
+the SSD is applied, or refused with an error naming it and the file, or (display-only geometry,
+tool annotations we do not read) named in a warning. Applied:
+
+* the ``DefaultExperiment`` (start, stop), the macro step from ``osp:FixedStepAlgorithm
+  baseStepSize``, else OpenModelica's ``oms:FixedStepMaster stepSize`` on the root system, else
+  the scenario default 5 ms (with a warning); component steps from ``osp:StepSizeHint``;
+* parameter bindings of the root system and of every component (bindings.py: sets, prefix,
+  mappings, transformations, units); a system's bindings override its components' (SSP 1.0);
+* each component's ``Connectors``, checked against its FMU (name, kind = causality, type, unit);
+* connections, whose connectors' units must agree (we convert no signal), unless the connection
+  says ``suppressUnitConversion``.
+
+Refused: sub-systems, system-level connectors, signal dictionaries, connection transformations,
+non-FMU or model-exchange components.
 """
 from __future__ import annotations
 
@@ -21,7 +33,8 @@ from xml.etree import ElementTree as ET
 from ..errors import InputError
 from ..model import DEFAULT_STEP
 from ..problems import Problem, errors_of
-from .common import FMU_TYPE, SSD_NAME, XML_TYPES, q
+from .bindings import UnitDef, binding_values, convert, unit_defs
+from .common import FMU_TYPE, OMS_ANNOTATION, OSP_ANNOTATION, SSD_NAME, XML_TYPES, q
 
 
 def _extract(path: Path) -> Path:
@@ -49,65 +62,6 @@ def _extract(path: Path) -> Path:
     return root
 
 
-def _parse_value(el: ET.Element, where: str, problems: list[Problem]) -> Any:
-    for t in XML_TYPES + ("Enumeration",):
-        v = el.find(q(f"ssv:{t}"))
-        if v is None:
-            continue
-        raw = v.get("value")
-        if raw is None:
-            problems.append(Problem("error", f"{where}: ssv:{t} has no value"))
-            return None
-        try:
-            if t == "Real":
-                return float(raw)
-            if t == "Integer":
-                return int(raw)
-            if t == "Boolean":
-                if raw not in ("true", "false", "1", "0"):
-                    raise ValueError(raw)
-                return raw in ("true", "1")
-            if t == "String":
-                return raw
-            problems.append(Problem("error", f"{where}: Enumeration parameters are not supported"))
-            return None
-        except ValueError:
-            problems.append(Problem("error", f"{where}: cannot read {t} value {raw!r}"))
-            return None
-    problems.append(Problem("error", f"{where}: expected ssv:Real, ssv:Integer, ssv:Boolean or ssv:String"))
-    return None
-
-
-def _parameter_sets(binding: ET.Element, root: Path, where: str, problems: list[Problem]) -> list[ET.Element]:
-    src = binding.get("source")
-    if src:
-        if src.startswith("#") or "://" in src:
-            problems.append(Problem("error", f"{where}: ParameterBinding source {src!r}: only files inside the package are supported"))
-            return []
-        f = root / src
-        if not f.is_file():
-            problems.append(Problem("error", f"{where}: ParameterBinding source '{src}' is not in the package"))
-            return []
-        try:
-            tree = ET.parse(f).getroot()
-        except ET.ParseError as exc:
-            problems.append(Problem("error", f"{where}: {src}: not well-formed XML: {exc}"))
-            return []
-        return [tree] if tree.tag == q("ssv:ParameterSet") else tree.findall(q("ssv:ParameterSet"))
-    vals = binding.find(q("ssd:ParameterValues"))
-    return [] if vals is None else vals.findall(q("ssv:ParameterSet"))
-
-
-def _osp(el: ET.Element, tag: str) -> ET.Element | None:
-    anns = el.find(q("ssd:Annotations"))
-    if anns is None:
-        return None
-    for a in anns.findall(q("ssc:Annotation")):
-        found = a.find(f".//{q(tag)}")
-        if found is not None:
-            return found
-    return None
-
 
 def _float_attr(el: ET.Element, name: str, where: str, problems: list[Problem]) -> float | None:
     raw = el.get(name)
@@ -124,6 +78,63 @@ def _float_attr(el: ET.Element, name: str, where: str, problems: list[Problem]) 
     return v
 
 
+def _local(el: ET.Element) -> str:
+    return el.tag.split("}")[-1]
+
+
+_DISPLAY = ("ElementGeometry", "ConnectorGeometry", "SystemGeometry", "GraphicalElements", "ConnectionGeometry")
+
+
+class _Reading:
+    """What one read collects: problems, the annotations read, the display-only elements met."""
+
+    def __init__(self, where: str):
+        self.where = where
+        self.problems: list[Problem] = []
+        self.read_annotations: set[int] = set()
+        self.display: dict[str, int] = {}
+
+    def error(self, text: str) -> None:
+        self.problems.append(Problem("error", text))
+
+    def children(self, el: ET.Element, allowed: tuple[str, ...], what: str) -> None:
+        """Refuse any child element this reader does not handle; count display-only ones."""
+        for c in el:
+            name = _local(c)
+            if name in _DISPLAY:
+                self.display[name] = self.display.get(name, 0) + 1
+            elif name not in allowed:
+                self.error(f"{self.where}: {what}: element {name} is not supported")
+
+    def annotation(self, el: ET.Element, ann_type: str, tag: str) -> ET.Element | None:
+        """``tag`` inside an ``ssc:Annotation`` of ``type`` under ``el``; marks that annotation read."""
+        anns = el.find(q("ssd:Annotations"))
+        for a in [] if anns is None else anns.findall(q("ssc:Annotation")):
+            found = a.find(f".//{q(tag)}") if a.get("type") == ann_type else None
+            if found is not None:
+                self.read_annotations.add(id(a))
+                return found
+        return None
+
+    def finish(self, ssd: ET.Element) -> None:
+        """Warnings: the tool annotations not read, the display-only elements."""
+        unread: dict[str, list[str]] = {}
+        for holder in ssd.iter():
+            anns = holder.find(q("ssd:Annotations")) if holder.tag != q("ssc:Annotation") else None
+            for a in [] if anns is None else anns.findall(q("ssc:Annotation")):
+                if id(a) not in self.read_annotations:
+                    what = ", ".join(sorted({_local(c) for c in a})) or "empty"
+                    unread.setdefault(a.get("type") or "(no type)", []).append(
+                        f"{_local(holder)} '{holder.get('name')}' ({what})" if holder.get("name") else f"{_local(holder)} ({what})")
+        for t, places in unread.items():
+            shown = "; ".join(places[:3]) + (f"; and {len(places) - 3} more" if len(places) > 3 else "")
+            self.problems.append(Problem("warning", f"{self.where}: tool annotation '{t}' not read (its settings do not "
+                                                    f"apply here): {shown}"))
+        if self.display:
+            shown = ", ".join(f"{n} x{c}" for n, c in self.display.items())
+            self.problems.append(Problem("warning", f"{self.where}: display-only elements, nothing to simulate: {shown}"))
+
+
 def read_ssp(path: Path | str) -> tuple[dict | None, list[Problem]]:
     """Read an SSP 1.0 package as a scenario document; return (document or None, problems).
 
@@ -131,22 +142,29 @@ def read_ssp(path: Path | str) -> tuple[dict | None, list[Problem]]:
     ``[components.NAME]`` (``fmu`` = the extracted FMU's absolute path, ``parameters``, ``step``)
     and ``connections``; the coupling is the scenario default (Gauss-Seidel)."""
     path = Path(path).resolve()
-    problems: list[Problem] = []
     ssd, root = _open_package(path)
-    where = f"{path}: {SSD_NAME}"
+    r = _Reading(f"{path}: {SSD_NAME}")
     if ssd.get("version") not in ("1.0", None):
-        problems.append(Problem("warning", f"{where}: SSD version {ssd.get('version')!r}; read as SSP 1.0"))
+        r.problems.append(Problem("warning", f"{r.where}: SSD version {ssd.get('version')!r}; read as SSP 1.0"))
+    r.children(ssd, ("System", "Enumerations", "Units", "DefaultExperiment", "Annotations"), "SystemStructureDescription")
     system = ssd.find(q("ssd:System"))
     if system is None:
-        raise InputError(f"{where}: no ssd:System element")
-    simulation = _experiment(ssd, where, problems)
-    components = _components(system, root, where, problems)
-    connections = _connections(system, components, where, problems)
-    if errors_of(problems) or "stop_time" not in simulation:
-        return None, problems
+        raise InputError(f"{r.where}: no ssd:System element")
+    r.children(system, ("Connectors", "ParameterBindings", "Elements", "Connections", "Annotations"), f"System '{system.get('name')}'")
+    for sc in system.findall(f"{q('ssd:Connectors')}/{q('ssd:Connector')}"):
+        r.error(f"{r.where}: System '{system.get('name')}': system-level connector '{sc.get('name')}' is not supported "
+                "(only component connectors; expose the component's variable directly)")
+    ssd_units = unit_defs(ssd.find(q("ssd:Units")), r.where, r.problems)
+    simulation = _experiment(ssd, system, r)
+    components, mds = _components(system, root, ssd_units, r)
+    _apply_system_bindings(system, root, components, mds, ssd_units, r)
+    connections = _connections(system, components, mds, r)
+    r.finish(ssd)
+    if errors_of(r.problems) or "stop_time" not in simulation:
+        return None, r.problems
     doc = {"name": system.get("name") or ssd.get("name") or path.stem, "description": system.get("description") or "",
            "simulation": simulation, "components": components, "connections": connections}
-    return doc, problems
+    return doc, r.problems
 
 
 def _open_package(path: Path) -> tuple[ET.Element, Path]:
@@ -168,109 +186,210 @@ def _open_package(path: Path) -> tuple[ET.Element, Path]:
     return ssd, root
 
 
-def _experiment(ssd: ET.Element, where: str, problems: list[Problem]) -> dict[str, float]:
+def _experiment(ssd: ET.Element, system: ET.Element, r: _Reading) -> dict[str, float]:
     t0, tf, h = 0.0, None, None
     de = ssd.find(q("ssd:DefaultExperiment"))
+    where = r.where
     if de is not None:
-        t0 = _float_attr(de, "startTime", f"{where}: DefaultExperiment", problems) or 0.0
-        tf = _float_attr(de, "stopTime", f"{where}: DefaultExperiment", problems)
-        algo = _osp(de, "osp:FixedStepAlgorithm")
+        t0 = _float_attr(de, "startTime", f"{where}: DefaultExperiment", r.problems) or 0.0
+        tf = _float_attr(de, "stopTime", f"{where}: DefaultExperiment", r.problems)
+        algo = r.annotation(de, OSP_ANNOTATION, "osp:FixedStepAlgorithm")
         if algo is not None:
-            h = _float_attr(algo, "baseStepSize", f"{where}: osp:FixedStepAlgorithm", problems)
+            h = _float_attr(algo, "baseStepSize", f"{where}: osp:FixedStepAlgorithm", r.problems)
+    master = r.annotation(system, OMS_ANNOTATION, "oms:FixedStepMaster")
+    h_oms = _float_attr(master, "stepSize", f"{where}: oms:FixedStepMaster", r.problems) if master is not None else None
+    if h is None:
+        h = h_oms
+    elif h_oms is not None and h_oms != h:
+        r.problems.append(Problem("warning", f"{where}: oms:FixedStepMaster stepSize {h_oms:g} s differs from "
+                                             f"osp:FixedStepAlgorithm baseStepSize {h:g} s; using {h:g} s"))
     if tf is None:
-        problems.append(Problem("error", f"{where}: ssd:DefaultExperiment has no stopTime; the scenario needs a stop time"))
+        r.error(f"{where}: ssd:DefaultExperiment has no stopTime; the scenario needs a stop time")
     if h is None:
         h = DEFAULT_STEP
-        problems.append(Problem("warning", f"{where}: no osp:FixedStepAlgorithm baseStepSize in DefaultExperiment; using the default macro step {h:g} s"))
+        r.problems.append(Problem("warning", f"{where}: no osp:FixedStepAlgorithm baseStepSize in DefaultExperiment and no "
+                                             f"oms:FixedStepMaster stepSize on the system; using the default macro step {h:g} s"))
     elif not h > 0:
-        problems.append(Problem("error", f"{where}: baseStepSize must be > 0, got {h:g}"))
+        r.error(f"{where}: the macro step must be > 0, got {h:g}")
     out = {"start_time": t0, "step": h}
     if tf is not None:
         out["stop_time"] = tf
     return out
 
 
-def _components(system: ET.Element, root: Path, where: str, problems: list[Problem]) -> dict[str, dict]:
+def _components(system: ET.Element, root: Path, ssd_units: dict[str, UnitDef], r: _Reading) -> tuple[dict[str, dict], dict]:
+    """The components (as scenario tables, with their own bindings applied) and their model descriptions."""
     elements = system.find(q("ssd:Elements"))
     components: dict[str, dict] = {}
+    mds: dict[str, Any] = {}
     for el in [] if elements is None else list(elements):
         cname = el.get("name") or ""
-        cw = f"{where}: Component '{cname}'"
+        cw = f"{r.where}: Component '{cname}'"
         if el.tag == q("ssd:System"):
-            problems.append(Problem("error", f"{where}: nested system '{cname}': only flat systems are supported"))
+            r.error(f"{r.where}: sub-system '{cname}': only flat systems are supported")
         elif el.tag != q("ssd:Component"):
-            problems.append(Problem("error", f"{where}: element {el.tag.split('}')[-1]} '{cname}' is not supported (only ssd:Component)"))
+            r.error(f"{r.where}: element {_local(el)} '{cname}' is not supported (only ssd:Component)")
         elif not cname or "." in cname:
-            problems.append(Problem("error", f"{cw}: instance names must be non-empty and contain no '.'"))
+            r.error(f"{cw}: instance names must be non-empty and contain no '.'")
         elif cname in components:
-            problems.append(Problem("error", f"{cw}: defined twice"))
+            r.error(f"{cw}: defined twice")
         else:
-            comp = _component(el, root, cw, problems)
-            if comp is not None:
-                components[cname] = comp
+            found = _component(el, root, cw, r)
+            if found is not None:
+                components[cname], mds[cname] = found
+                _check_connectors(el, mds[cname], ssd_units, cw, r)
+                values = binding_values(el, root, cw, r.problems)
+                _apply(values, cname, components[cname], mds[cname], ssd_units, cw, r)
     if not components:
-        problems.append(Problem("error", f"{where}: the system has no components"))
-    return components
+        r.error(f"{r.where}: the system has no components")
+    return components, mds
 
 
-def _component(el: ET.Element, root: Path, cw: str, problems: list[Problem]) -> dict | None:
+def _component(el: ET.Element, root: Path, cw: str, r: _Reading) -> tuple[dict, Any] | None:
+    from ..fmi.model_description import read_model_description
+
+    r.children(el, ("Connectors", "ParameterBindings", "Annotations"), cw.split(": ", 1)[1])
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
-        problems.append(Problem("error", f"{cw}: type '{ctype}' is not supported (only {FMU_TYPE})"))
+        r.error(f"{cw}: type '{ctype}' is not supported (only {FMU_TYPE})")
+        return None
+    if el.get("implementation", "any") not in ("any", "CoSimulation"):
+        r.error(f"{cw}: implementation '{el.get('implementation')}' is not supported (co-simulation FMUs only)")
         return None
     src = el.get("source") or ""
     if "://" in src:
-        problems.append(Problem("error", f"{cw}: source '{src}': only FMUs inside the package are supported"))
+        r.error(f"{cw}: source '{src}': only FMUs inside the package are supported")
         return None
     fmu = (root / src).resolve()
     if not fmu.is_file():
-        problems.append(Problem("error", f"{cw}: source '{src}' is not in the package"))
+        r.error(f"{cw}: source '{src}' is not in the package")
         return None
-    comp: dict[str, Any] = {"fmu": str(fmu), "parameters": _parameters(el, root, cw, problems)}
-    hint = _osp(el, "osp:StepSizeHint")
-    step = _float_attr(hint, "value", f"{cw}: osp:StepSizeHint", problems) if hint is not None else None
+    try:
+        md = read_model_description(str(fmu))
+    except Exception as exc:  # noqa: BLE001 -- any unreadable FMU becomes a message naming it
+        r.error(f"{cw}: source '{src}': cannot read its modelDescription.xml: {exc}")
+        return None
+    comp: dict[str, Any] = {"fmu": str(fmu), "parameters": {}}
+    hint = r.annotation(el, OSP_ANNOTATION, "osp:StepSizeHint")
+    step = _float_attr(hint, "value", f"{cw}: osp:StepSizeHint", r.problems) if hint is not None else None
     if step is not None:
         comp["step"] = step
-    return comp
+    return comp, md
 
 
-def _parameters(el: ET.Element, root: Path, cw: str, problems: list[Problem]) -> dict[str, Any]:
-    params: dict[str, Any] = {}
-    set_names: set[str] = set()
-    bindings = el.find(q("ssd:ParameterBindings"))
-    for b in [] if bindings is None else bindings.findall(q("ssd:ParameterBinding")):
-        prefix = b.get("prefix") or ""
-        for ps in _parameter_sets(b, root, cw, problems):
-            set_names.add(ps.get("name") or "")
-            plist = ps.find(q("ssv:Parameters"))
-            for p in [] if plist is None else plist.findall(q("ssv:Parameter")):
-                pname = p.get("name") or ""
-                if prefix and pname.startswith(prefix):
-                    pname = pname[len(prefix):]
-                value = _parse_value(p, f"{cw}: parameter '{pname}'", problems)
-                if value is not None:
-                    params[pname] = value
-    if len(set_names) > 1:
-        problems.append(Problem("warning", f"{cw}: several parameter sets ({', '.join(sorted(set_names))}); all are applied, in file order"))
-    return params
+def _variables(md) -> dict[str, Any]:
+    return {v.name: v for v in md.modelVariables}
 
 
-def _connections(system: ET.Element, components: dict, where: str, problems: list[Problem]) -> list[str]:
+def _fmu_units(md, ssd_units: dict[str, UnitDef]) -> dict[str, UnitDef]:
+    """Unit definitions for an FMU's variables: the FMU's own, else the SSD's."""
+    out = dict(ssd_units)
+    for u in md.unitDefinitions or []:
+        bu = u.baseUnit
+        if bu is not None:
+            out[u.name] = UnitDef(tuple(int(getattr(bu, b, 0) or 0) for b in ("kg", "m", "s", "A", "K", "mol", "cd", "rad")),
+                                  float(getattr(bu, "factor", 1.0) or 1.0), float(getattr(bu, "offset", 0.0) or 0.0))
+    return out
+
+
+def _check_connectors(el: ET.Element, md, ssd_units: dict, cw: str, r: _Reading) -> None:
+    """A component's connectors declare its FMU's interface: each must match the FMU variable."""
+    from ..fmi.model_description import unit_of
+
+    variables = _variables(md)
+    conns = el.find(q("ssd:Connectors"))
+    for c in [] if conns is None else conns.findall(q("ssd:Connector")):
+        name, kind = c.get("name") or "", c.get("kind")
+        v = variables.get(name)
+        cwn = f"{cw}: Connector '{name}'"
+        r.children(c, ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary", "Annotations"), cwn.split(": ", 1)[1])
+        if v is None:
+            r.error(f"{cwn}: its FMU has no variable of that name")
+            continue
+        if kind and kind != v.causality:
+            r.error(f"{cwn}: kind '{kind}' but the FMU variable's causality is '{v.causality}'")
+        typed = next((t for t in c if _local(t) in XML_TYPES + ("Enumeration", "Binary")), None)
+        if typed is not None and _local(typed) != v.type:
+            r.error(f"{cwn}: declared ssc:{_local(typed)} but the FMU variable is {v.type}")
+        unit = typed.get("unit") if typed is not None else None
+        if unit and unit_of(v) and unit != unit_of(v):
+            r.error(f"{cwn}: unit '{unit}' but the FMU variable's unit is '{unit_of(v)}' (a connector with another unit "
+                    "asks for a conversion we do not make)")
+
+
+def _apply(values, cname: str, comp: dict, md, ssd_units: dict, where: str, r: _Reading, *, unknown: list | None = None) -> None:
+    """Bound values (names = FMU variables of ``cname``) into the component's parameters, in order."""
+    from ..fmi.model_description import unit_of
+
+    variables = _variables(md)
+    units = _fmu_units(md, ssd_units)
+    missing = [] if unknown is None else unknown
+    for bv in values:
+        v = variables.get(bv.name)
+        if v is None:
+            missing.append(bv.name)
+            continue
+        value = convert(bv, f"{cname}.{bv.name}", unit_of(v), units, r.problems)
+        if value is not None:
+            comp["parameters"][bv.name] = value
+    if unknown is None and missing:
+        _warn_unmatched(missing, where, r)
+
+
+def _warn_unmatched(names: list[str], where: str, r: _Reading) -> None:
+    shown = ", ".join(repr(n) for n in names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    r.problems.append(Problem("warning", f"{where}: {len(names)} bound parameter name(s) match no variable and are "
+                                         f"ignored, as SSP 1.0 says: {shown}"))
+
+
+def _apply_system_bindings(system: ET.Element, root: Path, components: dict, mds: dict, ssd_units: dict, r: _Reading) -> None:
+    """The root system's bindings: names are ``component.variable``; they override the components' own."""
+    sw = f"{r.where}: System '{system.get('name')}'"
+    by_comp: dict[str, list] = {}
+    unknown: list[str] = []
+    for bv in binding_values(system, root, sw, r.problems):
+        cname, _, var = bv.name.partition(".")
+        if cname in components and var:
+            bv.name = var
+            by_comp.setdefault(cname, []).append(bv)
+        else:
+            unknown.append(bv.name)
+    for cname, values in by_comp.items():
+        missing: list[str] = []
+        _apply(values, cname, components[cname], mds[cname], ssd_units, sw, r, unknown=missing)
+        unknown += [f"{cname}.{m}" for m in missing]
+    if unknown:
+        _warn_unmatched(unknown, sw, r)
+
+
+def _connections(system: ET.Element, components: dict, mds: dict, r: _Reading) -> list[str]:
+    from ..fmi.model_description import unit_of
+
     connections: list[str] = []
     conns = system.find(q("ssd:Connections"))
+    where = r.where
     for i, c in enumerate([] if conns is None else conns.findall(q("ssd:Connection"))):
         a, av, b, bv = (c.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+        label = f"connection {i + 1} ({a}.{av} -> {b}.{bv})"
+        r.children(c, ("Annotations",), label)
         if not a or not b:
-            problems.append(Problem("error", f"{where}: connection {i} ({av} -> {bv}) uses a system-level connector; only component-to-component connections are supported"))
+            r.error(f"{where}: connection {i + 1} ({av} -> {bv}) uses a system-level connector; only component-to-component connections are supported")
             continue
         if not av or not bv:
-            problems.append(Problem("error", f"{where}: connection {i} lacks startConnector/endConnector"))
+            r.error(f"{where}: connection {i + 1} lacks startConnector/endConnector")
             continue
-        if c.find(q("ssc:LinearTransformation")) is not None or c.find(q("ssc:BooleanMappingTransformation")) is not None:
-            problems.append(Problem("error", f"{where}: connection {i} ({a}.{av} -> {b}.{bv}) has a transformation; not supported"))
+        for t in ("LinearTransformation", "BooleanMappingTransformation", "IntegerMappingTransformation", "EnumerationMappingTransformation"):
+            if c.find(q(f"ssc:{t}")) is not None:
+                r.error(f"{where}: {label} has a {t}; transformations on connections are not supported")
+        if a not in components or b not in components:
+            for comp in (a, b):
+                if comp not in components:
+                    r.error(f"{where}: {label} names unknown component '{comp}'")
             continue
-        for comp in (a, b):
-            if comp not in components:
-                problems.append(Problem("error", f"{where}: connection {i} names unknown component '{comp}'"))
+        va, vb = _variables(mds[a]).get(av), _variables(mds[b]).get(bv)
+        ua, ub = (unit_of(v) if v is not None else None for v in (va, vb))
+        if ua and ub and ua != ub and c.get("suppressUnitConversion") not in ("true", "1"):
+            r.error(f"{where}: {label} connects '{ua}' to '{ub}': SSP asks for a unit conversion there, which we do not "
+                    "make (give both the same unit, or set suppressUnitConversion=\"true\")")
         connections.append(f"{a}.{av} -> {b}.{bv}")
     return connections

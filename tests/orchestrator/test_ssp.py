@@ -230,3 +230,136 @@ def test_a_package_whose_components_fit_no_role_says_what_its_run_skips(write_sc
     assert len(said) == 1 and "fit (none): nothing; skipped: rate fitness and errors" in said[0], said
     assert "position tracking (needs a trajectory and a plant)" in said[0]
     assert not v.scenario.plots and not v.scenario.metrics.fitness
+
+
+# --------------------------------------------------------------------------------------------
+# system-level bindings, prefixes, mappings, transformations, units (SSP 1.0, written by hand)
+
+NSD = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+       "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"}
+DIRECT = ["attitude.alpha=250.0", "attitude.Ix=7.5e-05", "attitude.alpha_discretisation=1"]
+GAINS_SSV = """<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="{ssv}" xmlns:ssc="{ssc}" version="1.0" name="gains">
+  <ssv:Parameters>
+    <ssv:Parameter name="rate_gain"><ssv:Real value="125.0"/></ssv:Parameter>
+    <ssv:Parameter name="inertia_x"><ssv:Real value="0.075" unit="g.m2"/></ssv:Parameter>
+    <ssv:Parameter name="discretise"><ssv:Integer value="7"/></ssv:Parameter>
+    <ssv:Parameter name="not_in_any_fmu"><ssv:Real value="1.0"/></ssv:Parameter>
+  </ssv:Parameters>
+  <ssv:Units><ssc:Unit name="g.m2"><ssc:BaseUnit kg="1" m="2" factor="0.001"/></ssc:Unit></ssv:Units>
+</ssv:ParameterSet>
+""".format(**NSD)
+GAINS_SSM = """<?xml version="1.0" encoding="UTF-8"?>
+<ssm:ParameterMapping xmlns:ssm="{ssm}" xmlns:ssc="{ssc}" version="1.0">
+  <ssm:MappingEntry source="ctl.rate_gain" target="attitude.alpha"><ssc:LinearTransformation factor="2.0"/></ssm:MappingEntry>
+  <ssm:MappingEntry source="ctl.inertia_x" target="attitude.Ix"/>
+  <ssm:MappingEntry source="ctl.discretise" target="attitude.alpha_discretisation">
+    <ssc:IntegerMappingTransformation><ssc:MapEntry source="7" target="1"/></ssc:IntegerMappingTransformation>
+  </ssm:MappingEntry>
+</ssm:ParameterMapping>
+""".format(**NSD)
+
+
+def _with_system_binding(src: Path, out: Path, ssv: str = GAINS_SSV, ssm: str = GAINS_SSM) -> Path:
+    """``src`` with a system-level ParameterBinding (resources/gains.ssv, prefix "ctl.", mapped by
+    resources/gains.ssm) put before its Elements, as the SSP 1.0 schema orders them."""
+    with zipfile.ZipFile(src) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    root = ET.fromstring(members["SystemStructure.ssd"])
+    system = root.find("ssd:System", NSD)
+    bindings = ET.Element(f"{{{NSD['ssd']}}}ParameterBindings")
+    b = ET.SubElement(bindings, f"{{{NSD['ssd']}}}ParameterBinding", source="resources/gains.ssv", prefix="ctl.")
+    ET.SubElement(b, f"{{{NSD['ssd']}}}ParameterMapping", source="resources/gains.ssm")
+    system.insert(0, bindings)
+    members["SystemStructure.ssd"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+    members["resources/gains.ssv"], members["resources/gains.ssm"] = ssv.encode(), ssm.encode()
+    with zipfile.ZipFile(out, "w") as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    return out
+
+
+def _run(ssp: Path, out: Path, fmu_dir: Path) -> list[list[str]]:
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "uavcosim.cli", "run", str(ssp), "--out", str(out), "--fmu-dir",
+                           str(fmu_dir), "--quiet", "--no-plots"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return (out / "results.csv").read_text().splitlines()
+
+
+def test_a_system_level_binding_with_a_mapping_is_the_same_as_setting_the_component(tmp_path, fmu_dir):
+    """The hand-written binding: prefix, a LinearTransformation, a unit conversion (g.m2 -> kg.m2)
+    and an IntegerMappingTransformation, overriding the component's own alpha = 300 (a system's
+    bindings take precedence over its components'); the same scenario and the same results as the
+    parameters set on the component directly."""
+    direct = tmp_path / "direct.ssp"
+    export_ssp(load_scenario(PAPER / "nas_nominal.toml", overrides=DIRECT, stop_time=1.0), direct, fmu_dir)
+    plain = tmp_path / "plain.ssp"
+    export_ssp(load_scenario(PAPER / "nas_nominal.toml", stop_time=1.0), plain, fmu_dir)
+    mapped = _with_system_binding(plain, tmp_path / "mapped.ssp")
+    sc_direct, sc_mapped = load(direct), load(mapped)
+    assert sc_direct[0] is not None and sc_mapped[0] is not None, sc_mapped[1]
+    got, want = sc_mapped[0].components["attitude"].parameters, sc_direct[0].components["attitude"].parameters
+    assert {k: got[k] for k in ("alpha", "Ix", "alpha_discretisation")} == {"alpha": 250.0, "Ix": 7.5e-05, "alpha_discretisation": 1}
+    assert {k: v for k, v in got.items() if k in want} == want
+    said = "\n".join(str(p) for p in sc_mapped[1])
+    assert "1 bound parameter name(s) match no variable and are ignored" in said and "'ctl.not_in_any_fmu'" in said
+    assert _run(mapped, tmp_path / "run_mapped", fmu_dir) == _run(direct, tmp_path / "run_direct", fmu_dir)
+
+
+def test_bindings_the_reader_cannot_apply_are_refused_naming_element_and_file(tmp_path, fmu_dir):
+    plain = tmp_path / "plain.ssp"
+    export_ssp(load_scenario(PAPER / "nas_nominal.toml", stop_time=1.0), plain, fmu_dir)
+    no_unit = GAINS_SSV.replace('<ssv:Units><ssc:Unit name="g.m2"><ssc:BaseUnit kg="1" m="2" factor="0.001"/></ssc:Unit></ssv:Units>', "")
+    sc, problems = load(_with_system_binding(plain, tmp_path / "a.ssp", ssv=no_unit))
+    text = "\n".join(str(p) for p in problems)
+    assert sc is None and "resources/gains.ssm: MappingEntry 'ctl.inertia_x' -> 'attitude.Ix'" in text
+    assert "unit 'g.m2' has no ssc:Unit definition" in text
+    unmapped = GAINS_SSM.replace('source="7" target="1"', 'source="6" target="1"')
+    sc, problems = load(_with_system_binding(plain, tmp_path / "b.ssp", ssm=unmapped))
+    assert sc is None and "IntegerMappingTransformation has no MapEntry for 7" in "\n".join(str(p) for p in problems)
+    enum = GAINS_SSV.replace('<ssv:Integer value="7"/>', '<ssv:Enumeration value="fast"/>')
+    sc, problems = load(_with_system_binding(plain, tmp_path / "c.ssp", ssv=enum))
+    assert sc is None and "resources/gains.ssv: parameter 'discretise': ssv:Enumeration values are not supported" in \
+        "\n".join(str(p) for p in problems)
+
+
+def test_other_tools_annotations_and_unknown_elements_are_named(tmp_path, fmu_dir):
+    plain = tmp_path / "plain.ssp"
+    export_ssp(load_scenario(PAPER / "nas_nominal.toml", stop_time=1.0), plain, fmu_dir)
+    with zipfile.ZipFile(plain) as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    text = members["SystemStructure.ssd"].decode()
+    text = text.replace("<ssd:Connections>", '<ssd:Connections><ssd:Connection startElement="plant" startConnector="x" '
+                        'endElement="position" endConnector="x" suppressUnitConversion="true"><ssc:LinearTransformation factor="2"/>'
+                        '</ssd:Connection>', 1)
+    at = text.index("<ssd:Annotations>", text.index("<ssd:DefaultExperiment")) + len("<ssd:Annotations>")
+    text = text[:at] + '<ssc:Annotation type="com.example.tool"><x/></ssc:Annotation>' + text[at:]
+    members["SystemStructure.ssd"] = text.encode()
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(bad, "w") as z:
+        for n, data in members.items():
+            z.writestr(n, data)
+    sc, problems = load(bad)
+    said = "\n".join(str(p) for p in problems)
+    assert sc is None and "(plant.x -> position.x) has a LinearTransformation" in said
+    assert "tool annotation 'com.example.tool' not read" in said and "DefaultExperiment" in said
+
+
+def test_the_exported_ssd_is_valid_ssp_1_0(tmp_path, fmu_dir):
+    """Against the SSP 1.0 XML schemas (fmpy ships them), with the annotations of both tools."""
+    from importlib.resources import files
+
+    from lxml import etree
+
+    schema = etree.XMLSchema(etree.parse(str(files("fmpy") / "ssp" / "schema" / "SystemStructureDescription.xsd")))
+    for name in ("nas_fault10.toml", "nas_nominal.toml"):
+        _, out, _ = _export(name, tmp_path, fmu_dir, steps={"plant": 0.01})
+        with zipfile.ZipFile(out) as z:
+            doc = etree.fromstring(z.read("SystemStructure.ssd"))
+        assert schema.validate(doc), f"{name}: {schema.error_log}"
+        assert doc.find(".//{*}FixedStepMaster") is not None and doc.find(".//{*}FixedStepAlgorithm") is not None

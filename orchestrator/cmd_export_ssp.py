@@ -1,12 +1,14 @@
 """``uavcosim export-ssp SCENARIO OUT.ssp``: write a scenario's system as an SSP 1.0 package.
 
-The package runs in other SSP tools (libcosim, Ecos; see docs/external-tools.md) and back in
-``uavcosim run OUT.ssp``. Faults become FaultBlock FMU instances on their connections; see
-:mod:`uavcosim.ssp` for what is and is not carried over.
+The package runs in other SSP tools (libcosim, Ecos, OMSimulator; see docs/external-tools.md) and
+back in ``uavcosim run OUT.ssp``. Faults become FaultBlock FMU instances on their connections; see
+:mod:`uavcosim.ssp` for what is and is not carried over. What an engine will still do differently
+(a feature it lacks) is printed as a warning on stderr, naming the consequence.
 """
 from __future__ import annotations
 
 import argparse
+import sys
 
 from . import api
 from .cmd_build import cli_builder
@@ -28,5 +30,7 @@ def run(args) -> int:
     blocks = "".join(f"\n  {inst}: fault '{f}'" for inst, f in rep.fault_blocks.items())
     print(f"wrote {rep.path}: {len(rep.components)} components, {rep.connections} connections"
           + (f", {len(rep.fault_blocks)} fault block(s):{blocks}" if rep.fault_blocks else ""))
-    print("note: SSP engines such as libcosim and Ecos step Jacobi-style (docs/external-tools.md)")
+    for note in rep.notes:  # what an engine lacks, with what its user will see
+        print(f"warning: {note}", file=sys.stderr)
+    print("run it in libcosim, Ecos (parameter set 'initial') or OMSimulator: docs/external-tools.md")
     return 0

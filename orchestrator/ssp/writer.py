@@ -28,6 +28,7 @@ from .common import (
     XML_TYPES,
     q,
 )
+from .engine_notes import ecos_mistimed, engine_notes
 
 # --------------------------------------------------------------------------------------------
 # faults -> FaultBlock parameters
@@ -98,6 +99,8 @@ class ExportReport:
     components: list[str]
     fault_blocks: dict[str, str]  # fault-block instance -> fault name
     connections: int
+    notes: list[str] = field(default_factory=list)  # what the engines will do differently (engine_notes.py)
+    ecos_mistimed: list[float] = field(default_factory=list)  # discontinuities Ecos' time puts on another step
 
 
 def _fmt_real(v: float) -> str:
@@ -150,7 +153,8 @@ def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str | None = None)
             comp.connectors[var] = None
     ssd = _ssd(sc, comps, links)
     _write_package(out, ssd, comps)
-    return ExportReport(out, list(comps), fault_blocks, len(links))
+    return ExportReport(out, list(comps), fault_blocks, len(links), engine_notes(sc, comps, fault_blocks),
+                        ecos_mistimed(sc, comps, fault_blocks))
 
 
 def _links(sc: Scenario, system, comps: dict[str, _Comp], fb_path: Path) -> tuple[list[tuple[str, str, str, str]], dict[str, str]]:

@@ -98,6 +98,9 @@ REPLACED: dict[str, tuple[str | None, str]] = {
     "mavproxy.py --master=udpin:127.0.0.1:14550":
         (None, "a ground station that listens until it is stopped: tests/e2e/test_mavlink_stream.py starts it with "
                "--daemon --non-interactive --logfile and checks its log against results.csv"),
+    "python tests/external/check_omsimulator.py --omsimulator /work/omsim/install/bin/OMSimulator --testsuite /work/omsim/src/testsuite/resources":
+        (None, "needs OMSimulator built from source (7+ min, not on PyPI offline; ../shared/notes/omsimulator.md); the "
+               "integrator runs it where built. libcosim and Ecos are compared by tests/external/test_external_engines.py"),
     "uavcosim run scenarios/paper/nas_nominal_fine.toml --live":
         ("uavcosim run scenarios/paper/nas_nominal_fine.toml --live 0 --stop-time 0.05 --no-plots",
          "the fine-step run takes minutes and port 5006 may be taken by another test; "

@@ -224,3 +224,62 @@ def test_the_flight_timing_system_is_stepped_to_its_end_by_ours_and_the_engine(t
     assert all(abs(ours[f"plant.{axis}"][-1] - 1.0) < 0.05 for axis in "xyz")  # it flew its three moves
     theirs = RUNNERS[engine](ssp, 30.0, STEP, [])
     assert theirs["steps"] == 6000 and abs(theirs["final_time"] - 30.0) < 1e-9, theirs
+
+
+FLIGHT = SCENARIOS / "external" / "flight_nas_nominal_jacobi.toml"
+#: every flight scenario export-ssp accepts (report.toml is the flight report's, base.toml their common part)
+FLIGHT_SCENARIOS = sorted(p.name for p in (SCENARIOS / "flight").glob("*.toml") if p.stem not in ("base",))
+POSITION = ["plant.x", "plant.y", "plant.z"]
+FLIGHT_TOLERANCE = 1e-6  # m, at every whole second (issue 24); measured <= 3e-13
+
+
+def _per_second(theirs: dict, ours: dict[str, np.ndarray], seconds: int) -> dict[str, float]:
+    """max |their - our| plant position at t = 1, 2, ..., seconds s (their row j is at t_{j+1})."""
+    per = int(round(1.0 / STEP))
+    rows = [k * per for k in range(1, seconds + 1)]
+    assert all(abs(ours["time"][k] - k * STEP) < 1e-9 for k in rows)
+    return {v: float(np.max(np.abs(np.asarray(theirs[v])[[k - 1 for k in rows]] - ours[v][rows]))) for v in POSITION}
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_the_flight_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, engine):
+    """The eight-FMU flight exported and run 30 s in the engine: the plant's x, y, z at every second
+    within 1e-6 m of our Jacobi run of the same package. Before the FMUs answered output reads in
+    Initialization Mode the engines started the plant in free fall (5.8 cm off at 3 s)."""
+    need(engine)
+    from uavcosim.api import export_ssp
+
+    ssp = tmp_path / "flight.ssp"
+    export_ssp(FLIGHT, ssp, fmu_dir=fmu_dir, stop_time=30.0)
+    code, ours = run_ours(ssp, tmp_path / "ours", fmu_dir, "--coupling", "jacobi")
+    assert code == 0 and ours["time"][-1] == 30.0
+    theirs = RUNNERS[engine](ssp, 30.0, STEP, POSITION)
+    diffs = _per_second(theirs, ours, 30)
+    assert max(diffs.values()) <= FLIGHT_TOLERANCE, f"{engine} vs ours, flight: max |diff| at whole seconds {diffs}"
+    assert all(abs(ours[v][-1] - 1.0) < 0.05 for v in POSITION)  # it flew its three moves
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+@pytest.mark.parametrize("scenario", FLIGHT_SCENARIOS)
+def test_each_flight_scenario_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, engine, scenario):
+    """Each flight scenario's export, in the engine as in our Jacobi run of it, up to the last whole
+    second before ours ended: on the flight's steps (and the Gauss-Seidel gains) the Jacobi loop
+    overshoots and the crash monitor ends our run between 3.9 s and 22.5 s (export-ssp warns that
+    the engines do not all stop there). In Ecos only up to the flight's x step at 10 s: its
+    accumulated time (10.000000000000163 after 2000 steps) moves the reference one step early,
+    which export-ssp says (the 4 s moves of flight_nas_nominal_jacobi.toml have no such step)."""
+    need(engine)
+    from uavcosim.api import export_ssp
+
+    ssp = tmp_path / "f.ssp"
+    rep = export_ssp(SCENARIOS / "flight" / scenario, ssp, fmu_dir=fmu_dir)
+    code, ours = run_ours(ssp, tmp_path / "ours", fmu_dir, "--coupling", "jacobi")
+    assert code == 0
+    seconds = int(np.floor(ours["time"][-1] - 1e-9))
+    if engine == "ecos" and rep.ecos_mistimed:
+        assert any("Ecos accumulates time" in n for n in rep.notes)
+        seconds = min(seconds, int(np.floor(rep.ecos_mistimed[0])))
+    assert seconds >= 3, f"our Jacobi run of {scenario} ended at {ours['time'][-1]} s"
+    theirs = RUNNERS[engine](ssp, float(seconds), STEP, POSITION)
+    diffs = _per_second(theirs, ours, seconds)
+    assert max(diffs.values()) <= FLIGHT_TOLERANCE, f"{engine} vs ours, {scenario}: max |diff| at whole seconds {diffs}"

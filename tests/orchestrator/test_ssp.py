@@ -363,3 +363,25 @@ def test_the_exported_ssd_is_valid_ssp_1_0(tmp_path, fmu_dir):
             doc = etree.fromstring(z.read("SystemStructure.ssd"))
         assert schema.validate(doc), f"{name}: {schema.error_log}"
         assert doc.find(".//{*}FixedStepMaster") is not None and doc.find(".//{*}FixedStepAlgorithm") is not None
+
+
+def test_export_names_what_each_engine_will_do_differently(tmp_path, fmu_dir, capsys):
+    from uavcosim.cli import main
+
+    ext = REPO / "scenarios" / "external"
+    assert export_ssp(load_scenario(ext / "nas_nominal_jacobi.toml"), tmp_path / "a.ssp", fmu_dir).notes == []
+    notes = export_ssp(load_scenario(ext / "flight_nas_nominal_jacobi.toml"), tmp_path / "b.ssp", fmu_dir).notes
+    assert len(notes) == 1 and "safety end(s) the run on a crash flag" in notes[0] and "Ecos ignores it" in notes[0]
+    _, _, rep = _export("nas_multifault.toml", tmp_path, fmu_dir, steps={"plant": 0.01})
+    said = "\n".join(rep.notes)
+    assert "couples gauss-seidel" in said and "3 fault(s) exported as FaultBlock" in said
+    assert "OMSimulator reads no osp:StepSizeHint: plant" in said
+    assert main(["export-ssp", str(PAPER / "nas_multifault.toml"), str(tmp_path / "c.ssp"), "--fmu-dir", str(fmu_dir),
+                 "--stop-time", "60", "--set", "trajectory.x_move_start=2.0"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("warning: ") == 2
+    sc = load_scenario(PAPER / "nas_multifault.toml", stop_time=130.0)
+    sc.faults[0].events[0].time = 120.0  # on the 5 ms grid, where Ecos' sum is 3.7e-11 s behind
+    assert any("discontinuities at 120 s" in n for n in export_ssp(sc, tmp_path / "d.ssp", fmu_dir).notes)
+    notes = export_ssp(load_scenario(REPO / "scenarios" / "flight" / "nas_nominal.toml"), tmp_path / "e.ssp", fmu_dir).notes
+    assert any("discontinuities at 10, 20 s" in n for n in notes)  # the flight's x and y steps; z's at 0 s is not

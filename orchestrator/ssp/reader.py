@@ -214,6 +214,9 @@ def _experiment(ssd: ET.Element, system: ET.Element, r: _Reading) -> dict[str, f
     out = {"start_time": t0, "step": h}
     if tf is not None:
         out["stop_time"] = tf
+    tol = _float_attr(master, "relativeTolerance", f"{where}: oms:FixedStepMaster", r.problems) if master is not None else None
+    if tol is not None:
+        out["tolerance"] = tol  # what the FMUs get at fmi2SetupExperiment, as in OMSimulator
     return out
 
 

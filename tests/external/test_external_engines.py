@@ -227,8 +227,8 @@ def test_the_flight_timing_system_is_stepped_to_its_end_by_ours_and_the_engine(t
 
 
 FLIGHT = SCENARIOS / "external" / "flight_nas_nominal_jacobi.toml"
-#: every flight scenario export-ssp accepts (report.toml is the flight report's, base.toml their common part)
-FLIGHT_SCENARIOS = sorted(p.name for p in (SCENARIOS / "flight").glob("*.toml") if p.stem not in ("base",))
+#: every flight scenario (base.toml is their common part, report.toml the flight report's manifest)
+FLIGHT_SCENARIOS = sorted(p.name for p in (SCENARIOS / "flight").glob("*.toml") if p.stem not in ("base", "report"))
 POSITION = ["plant.x", "plant.y", "plant.z"]
 FLIGHT_TOLERANCE = 1e-6  # m, at every whole second (issue 24); measured <= 3e-13
 

@@ -62,6 +62,16 @@ def test_round_trip_nominal(tmp_path, fmu_dir):
         assert b.step is None
 
 
+def test_the_tolerance_travels_in_openmodelicas_master_annotation(tmp_path, fmu_dir):
+    sc = load_scenario(PAPER / "nas_nominal.toml")
+    assert sc.tolerance is None
+    sc.tolerance = 1e-6
+    export_ssp(sc, tmp_path / "t.ssp", fmu_dir)
+    with zipfile.ZipFile(tmp_path / "t.ssp") as z:
+        assert 'relativeTolerance="1e-06"' in z.read("SystemStructure.ssd").decode()
+    assert load_scenario(tmp_path / "t.ssp").tolerance == 1e-6
+
+
 def test_ssd_has_what_libcosim_and_ecos_need(tmp_path, fmu_dir):
     _, out, _ = _export("nas_nominal.toml", tmp_path, fmu_dir)
     with zipfile.ZipFile(out) as z:

@@ -11,9 +11,11 @@ that engine will see:
 * OMSimulator reads no ``osp:StepSizeHint``: a multi-rate component steps at the macro step there;
 * a component that ends the run with fmi2Discard (FlightSafety's crash stop): Ecos ignores the
   status and steps on, libcosim reports a failed step, OMSimulator and ours stop there;
-* Ecos accumulates time in floating point (t += h): a discontinuity on the time grid (a FaultBlock
-  event, a trajectory step) takes effect one macro step early or late there wherever that sum is
-  not t0 + k h; :func:`ecos_mistimed` finds those times by doing the same sum.
+* Ecos and OMSimulator accumulate time in floating point (t += h; OMSimulator's master
+  ``tNext = time + stepSize``): a discontinuity on the time grid (a FaultBlock event, a trajectory
+  step) takes effect one macro step early or late there wherever that sum is not t0 + k h;
+  :func:`ecos_mistimed` finds those times by doing the same sum (libcosim counts integer
+  nanoseconds, ours the step index).
 """
 from __future__ import annotations
 
@@ -53,8 +55,8 @@ def engine_notes(sc, comps: dict, fault_blocks: dict[str, str]) -> list[str]:
                      "there, libcosim reports a failed step, Ecos ignores it and steps on with the motors cut")
     late = ecos_mistimed(sc, comps, fault_blocks)
     if late:
-        notes.append(f"Ecos accumulates time (t += h): the discontinuities at {', '.join(f'{t:g}' for t in late)} s (fault "
-                     "events, trajectory steps on the time grid) take effect one macro step off there; libcosim, OMSimulator "
+        notes.append(f"Ecos and OMSimulator accumulate time (t += h): the discontinuities at {', '.join(f'{t:g}' for t in late)} "
+                     "s (fault events, trajectory steps on the time grid) take effect one macro step off there; libcosim "
                      "and ours keep t0 + k h (put such times between grid points, e.g. t - h/2, to agree everywhere)")
     return notes
 

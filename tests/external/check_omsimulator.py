@@ -6,13 +6,17 @@ the documented check the integrator runs where it is built; it prints every comp
 1 if one is beyond its tolerance, 2 if OMSimulator or a file it needs is missing (never "skipped")::
 
     python tests/external/check_omsimulator.py --omsimulator /work/omsim/install/bin/OMSimulator \\
-        [--fmu-dir DIR] [--testsuite /work/omsim/src/testsuite/resources]
+        [--fmu-dir DIR] [--testsuite /work/omsim/src/testsuite/resources] [--flight-scenarios]
 
 1. Both systems, exported with ``uavcosim export-ssp`` and run 30 s in OMSimulator (``oms-ma``,
    Jacobi) and in ours (``--coupling jacobi``): the paper's four-FMU loop
    (scenarios/external/nas_nominal_jacobi.toml) and the eight-FMU flight
    (scenarios/external/flight_nas_nominal_jacobi.toml); plant x, y, z at every second within 1e-6 m.
-2. With ``--testsuite``: OMSimulator's five-FMU ``embrace`` SSP (a system-level binding of a
+2. With ``--flight-scenarios``: each scenario of scenarios/flight/ exported, in OMSimulator and
+   in our Jacobi run, x, y, z at every second up to where ours ended (the crash monitor) and
+   before the first discontinuity OMSimulator's accumulated time puts on another step (the
+   flight's x step at 10 s; export-ssp's note says so): within 1e-6 m.
+3. With ``--testsuite``: OMSimulator's five-FMU ``embrace`` SSP (a system-level binding of a
    165-parameter .ssv mapped onto ECS_HW by an .ssm). Ours refuses it as shipped, naming the
    value unit '[m]' that no unit definition declares; a copy with '[m]' read as 'm' (the FMU
    variables' unit; the only change) runs in ours, and every output both tools write is compared
@@ -110,6 +114,31 @@ def check_systems(exe: Path, fmu_dir: str | None, tmp: Path) -> bool:
     return ok
 
 
+def check_flight_scenarios(exe: Path, fmu_dir: str | None, tmp: Path) -> bool:
+    import math
+
+    from uavcosim.api import export_ssp
+
+    ok = True
+    print(f"\n{'flight scenario':<22} {'compared':>9} {'max |x| diff':>13} {'max |y| diff':>13} {'max |z| diff':>13}")
+    for path in sorted((REPO / "scenarios" / "flight").glob("*.toml")):
+        if path.stem in ("base", "report"):
+            continue
+        ssp = tmp / f"flight_{path.stem}.ssp"
+        rep = export_ssp(path, ssp, fmu_dir=fmu_dir)
+        ours = run_ours(ssp, tmp / f"ours_{ssp.stem}", fmu_dir)
+        seconds = int(math.floor(ours["time"][-1] - 1e-9))
+        if rep.ecos_mistimed:
+            seconds = min(seconds, int(math.floor(rep.ecos_mistimed[0])))
+        theirs = run_omsimulator(exe, ssp, float(seconds), tmp / f"oms_{ssp.stem}")
+        diffs = [max(abs(x - y) for x, y in zip(at_seconds(theirs, column(theirs, f"plant.{a}"), seconds),
+                                                 at_seconds(ours, f"plant.{a}", seconds))) for a in "xyz"]
+        ok &= max(diffs) <= TOLERANCE
+        print(f"{path.stem:<22} {f'1..{seconds} s':>9} {diffs[0]:13.3e} {diffs[1]:13.3e} {diffs[2]:13.3e}   "
+              f"{'ok' if max(diffs) <= TOLERANCE else f'BEYOND {TOLERANCE:g}'}")
+    return ok
+
+
 def pack(folder: Path, out: Path, replace: tuple[str, str] | None = None) -> Path:
     """A folder of OMSimulator's testsuite as an .ssp; ``replace`` = (old, new) text in its .ssv files."""
     with zipfile.ZipFile(out, "w") as z:
@@ -154,6 +183,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--omsimulator", default=os.environ.get("OMSIMULATOR"), help="the OMSimulator executable ($OMSIMULATOR)")
     ap.add_argument("--fmu-dir", default=None, help="our built FMUs (default: build/fmus)")
+    ap.add_argument("--flight-scenarios", action="store_true", help="also every flight scenario (about 1 min each)")
     ap.add_argument("--testsuite", type=Path, help="OMSimulator's testsuite/resources folder: also check its embrace SSP")
     args = ap.parse_args(argv)
     exe = Path(args.omsimulator) if args.omsimulator else None
@@ -163,6 +193,8 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="uavcosim-omsim-"))
     try:
         ok = check_systems(exe, args.fmu_dir, tmp)
+        if args.flight_scenarios:
+            ok &= check_flight_scenarios(exe, args.fmu_dir, tmp)
         if args.testsuite:
             check_embrace(exe, args.testsuite, tmp)
     finally:

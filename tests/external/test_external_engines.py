@@ -277,7 +277,7 @@ def test_each_flight_scenario_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, e
     assert code == 0
     seconds = int(np.floor(ours["time"][-1] - 1e-9))
     if engine == "ecos" and rep.ecos_mistimed:
-        assert any("Ecos accumulates time" in n for n in rep.notes)
+        assert any("Ecos and OMSimulator accumulate time" in n for n in rep.notes)
         seconds = min(seconds, int(np.floor(rep.ecos_mistimed[0])))
     assert seconds >= 3, f"our Jacobi run of {scenario} ended at {ours['time'][-1]} s"
     theirs = RUNNERS[engine](ssp, float(seconds), STEP, POSITION)

@@ -251,7 +251,7 @@ def _components(system: ET.Element, root: Path, ssd_units: dict[str, UnitDef], r
 def _component(el: ET.Element, root: Path, cw: str, r: _Reading) -> tuple[dict, Any] | None:
     from ..fmi.model_description import read_model_description
 
-    r.children(el, ("Connectors", "ParameterBindings", "Annotations"), cw.split(": ", 1)[1])
+    r.children(el, ("Connectors", "ParameterBindings", "Annotations"), cw.removeprefix(f"{r.where}: "))
     ctype = el.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         r.error(f"{cw}: type '{ctype}' is not supported (only {FMU_TYPE})")
@@ -305,7 +305,7 @@ def _check_connectors(el: ET.Element, md, ssd_units: dict, cw: str, r: _Reading)
         name, kind = c.get("name") or "", c.get("kind")
         v = variables.get(name)
         cwn = f"{cw}: Connector '{name}'"
-        r.children(c, ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary", "Annotations"), cwn.split(": ", 1)[1])
+        r.children(c, ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary", "Annotations"), cwn.removeprefix(f"{r.where}: "))
         if v is None:
             r.error(f"{cwn}: its FMU has no variable of that name")
             continue

@@ -349,6 +349,7 @@ def test_other_tools_annotations_and_unknown_elements_are_named(tmp_path, fmu_di
                         '</ssd:Connection>', 1)
     at = text.index("<ssd:Annotations>", text.index("<ssd:DefaultExperiment")) + len("<ssd:Annotations>")
     text = text[:at] + '<ssc:Annotation type="com.example.tool"><x/></ssc:Annotation>' + text[at:]
+    text = text.replace("<ssd:Connectors>", "<ssd:SomethingNew/><ssd:Connectors>", 1)  # in the first component
     members["SystemStructure.ssd"] = text.encode()
     bad = tmp_path / "bad.ssp"
     with zipfile.ZipFile(bad, "w") as z:
@@ -358,6 +359,7 @@ def test_other_tools_annotations_and_unknown_elements_are_named(tmp_path, fmu_di
     said = "\n".join(str(p) for p in problems)
     assert sc is None and "(plant.x -> position.x) has a LinearTransformation" in said
     assert "tool annotation 'com.example.tool' not read" in said and "DefaultExperiment" in said
+    assert "SystemStructure.ssd: Component 'trajectory': element SomethingNew is not supported" in said
 
 
 def test_the_exported_ssd_is_valid_ssp_1_0(tmp_path, fmu_dir):

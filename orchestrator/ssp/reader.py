@@ -123,7 +123,7 @@ class _Reading:
             anns = holder.find(q("ssd:Annotations")) if holder.tag != q("ssc:Annotation") else None
             for a in [] if anns is None else anns.findall(q("ssc:Annotation")):
                 if id(a) not in self.read_annotations:
-                    what = ", ".join(sorted({_local(c) for c in a})) or "empty"
+                    what = ", ".join(sorted({_local(c) for c in a.iter() if c is not a and _local(c) != "Annotations"})) or "empty"
                     unread.setdefault(a.get("type") or "(no type)", []).append(
                         f"{_local(holder)} '{holder.get('name')}' ({what})" if holder.get("name") else f"{_local(holder)} ({what})")
         for t, places in unread.items():

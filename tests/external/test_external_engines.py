@@ -10,6 +10,11 @@ moves are moved forward to 2 s and 5 s (``--set``). The plant trajectories must 
 * Ecos within 1e-11. Measured: <= 1.0e-13. Ecos accumulates t += h in floating point (1.6e-13 s
   behind/ahead after 2000 steps); the trajectory and the plant's h(t) see slightly different t.
 
+The flight (scenarios/external/flight_nas_nominal_jacobi.toml, eight FMUs) is compared for 30 s,
+and every flight scenario's export up to where our Jacobi run of it ends: plant x, y, z at every
+second within 1e-6 m (issue 24; measured <= 3e-13). OMSimulator is compared by the documented check
+``check_omsimulator.py`` (its build is too long for CI).
+
 Every run is a subprocess: our FMUs replace sys.modules entries of the process that loads them,
 libcosim may abort the process on an FMU initialisation error. The engine tests are skipped
 (with the reason) when libcosimpy/ecospy are not installed or cannot be imported (``pip install

@@ -19,13 +19,14 @@ from pythonfmu.enums import Fmi2Status
 from .base import UavComponent
 from ..core.safety import FLAG_NAMES, SafetyBounds, check, fence_margin
 
-INPUTS = ("x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy")
+INPUTS = ("x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy", "x_true", "y_true")
 FLAG_LIST = ", ".join(f"{n} {name}" for n, name in FLAG_NAMES.items())
 
 
 class FlightSafety(UavComponent):
     description = ("Crash monitor of the flight test: geofence, position rate, floor contact and optical-flow "
-                   "error flags (latched); a raised flag cuts the motors and, with stop_on_crash, ends the run")
+                   "error flags of the flight code, and the gazebo's ceiling and nets on the true position "
+                   "(latched); a raised flag cuts the motors and, with stop_on_crash, ends the run")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -44,13 +45,21 @@ class FlightSafety(UavComponent):
             self.input(axis, 0.0, "m", f"Estimated inertial {axis} position")
         for axis in "xyz":
             self.input(f"v{axis}", 0.0, "m/s", f"Estimated inertial {axis} velocity")
-        self.input("z_true", 0.0, "m", "True altitude z (up), for floor contact")
+        self.input("z_true", 0.0, "m", "True altitude z (up), for floor contact and the gazebo's ceiling")
         self.input("flow_vx", 0.0, "m/s", "Optical-flow velocity, body x")
         self.input("flow_vy", 0.0, "m/s", "Optical-flow velocity, body y")
         self.output("crash_flag", 0.0, "1", f"First crash flag raised, latched: 0 none, {FLAG_LIST}", depends_on=INPUTS)
         self.output("motor_enable", 1.0, "1", "1 motors on, 0 cut (latched once a flag is raised)", depends_on=INPUTS)
         self.output("fence_margin", 0.0, "m", "min(x_max - |x|, y_max - |y|): distance inside the geofence (negative: out)",
                     depends_on=("x", "y"))
+        # the gazebo (declared last: the older variables keep their value references)
+        self.parameter("gazebo_half_x", b.gazebo_half_x, "m", "Gazebo net: flag 12 when the true |x| exceeds it "
+                       "(the paper's 3 m x 3 m gazebo)", bound=">0")
+        self.parameter("gazebo_half_y", b.gazebo_half_y, "m", "Gazebo net: flag 13 when the true |y| exceeds it", bound=">0")
+        self.parameter("gazebo_height", b.gazebo_height, "m", "Gazebo ceiling: flag 11 when the true z exceeds it "
+                       "(the paper's 2.4 m)", bound=">0")
+        self.input("x_true", 0.0, "m", "True x position, for the gazebo's nets")
+        self.input("y_true", 0.0, "m", "True y position, for the gazebo's nets")
         self._airborne = False
         self._crash = None  # the logged line of the raised flag
         self._B = None
@@ -65,7 +74,9 @@ class FlightSafety(UavComponent):
 
     def derive(self) -> None:
         self._B = SafetyBounds(x_max=self.x_max, y_max=self.y_max, rate_max=self.rate_max, floor_z=self.floor_z,
-                               takeoff_height=self.takeoff_height, flow_error_max=self.flow_error_max)
+                               takeoff_height=self.takeoff_height, flow_error_max=self.flow_error_max,
+                               gazebo_half_x=self.gazebo_half_x, gazebo_half_y=self.gazebo_half_y,
+                               gazebo_height=self.gazebo_height)
 
     def compute_outputs(self) -> None:
         self.fence_margin = fence_margin(self.x, self.y, self._B)
@@ -75,7 +86,8 @@ class FlightSafety(UavComponent):
         if self._crash is not None:
             return
         trip, self._airborne = check(x=self.x, y=self.y, vx=self.vx, vy=self.vy, vz=self.vz, z_true=self.z_true,
-                                     flow_vx=self.flow_vx, flow_vy=self.flow_vy, airborne=self._airborne, B=self._B)
+                                     flow_vx=self.flow_vx, flow_vy=self.flow_vy, airborne=self._airborne, B=self._B,
+                                     x_true=self.x_true, y_true=self.y_true)
         if trip is not None:
             self.crash_flag = float(trip.flag)
             self.motor_enable = 0.0

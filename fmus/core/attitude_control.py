@@ -6,10 +6,16 @@ ordered (I_R [kg.m2], k_r [N.m.s], delta [rad/s2]). Inertias in kg.m2, Omega in 
 Sampled data: a controller runs once per step T. It computes its torque from the inputs at t_k and
 the current estimates, then advances its own states (estimates, CAS reference model) by forward
 Euler over T. `effective_alpha` chooses how the continuous gain alpha becomes a per-step gain.
+
+Saturation-aware options (off by default; the paper's law is the default): `advance_estimates`
+with ``hold`` keeps the estimates of a step whose torque the actuators did not deliver (the
+adaptive laws assume the commanded torque acts; while it does not, the error they integrate is the
+actuators', not the parameters'), and `project_estimates` keeps them in a physical range
+(I_R >= 0, 0 <= k_r <= k_r_max, |delta| <= delta_max), the textbook robust-adaptive projection.
 """
 from __future__ import annotations
 
-from math import exp
+from math import exp, isfinite
 
 from .attitude_model import dot3, drag_regressor, gyroscopic, rotor_regressor
 from .rotations import body_rates_from_euler_rates, wrap_angle
@@ -118,3 +124,36 @@ def nas_estimate_rates(*, nu2: tuple, nu2d: tuple, Omega: float, h: tuple, alpha
     g1 = rotor_regressor(p, q, Omega, Ix=Ix, Iy=Iy)
     g2 = drag_regressor(p, q, r, Ix=Ix, Iy=Iy, Iz=Iz)
     return (alpha * lam[0] * dot3(g1, e), alpha * lam[1] * dot3(g2, e), alpha * lam[2] * dot3(h, e))
+
+
+def advance_estimates(estimates: tuple, rates: tuple, T: float, hold: bool = False) -> tuple:
+    """The estimates one forward-Euler step T [s] on, e + T e' (units of each estimate); with
+    ``hold`` (the step's torque was not delivered) the estimates themselves, unchanged."""
+    if hold:
+        return estimates
+    return tuple(e + T * d for e, d in zip(estimates, rates))
+
+
+def check_projection_range(k_r_max: float, delta_max: float) -> None:
+    """ValueError naming the bound when a projection range is inverted or not a finite number:
+    k_r in [0, k_r_max] needs k_r_max >= 0 [N.m.s]; delta in [-delta_max, delta_max] needs
+    delta_max >= 0 [rad/s2]."""
+    for name, value, what in (("k_r_max", k_r_max, "k_r in [0, k_r_max]"),
+                              ("delta_max", delta_max, "delta in [-delta_max, delta_max]")):
+        if not (isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be a finite number >= 0 (the projection keeps {what}), got {value!r}")
+
+
+def project_estimates(estimates: tuple, k_r_max: float, delta_max: float) -> tuple:
+    """(I_R, k_r, delta) clipped to I_R >= 0 [kg.m2], 0 <= k_r <= k_r_max [N.m.s] and
+    |delta| <= delta_max [rad/s2]; a value in its range is returned unchanged (bit for bit)."""
+    IR, kr, dl = estimates
+    return (IR if IR >= 0.0 else 0.0,
+            0.0 if kr < 0.0 else k_r_max if kr > k_r_max else kr,
+            -delta_max if dl < -delta_max else delta_max if dl > delta_max else dl)
+
+
+def adaptive_torque(*, nu2: tuple, nu2d: tuple, params_used: tuple, Omega: float, h: tuple, alpha: float, Ix: float, Iy: float, Iz: float) -> tuple:
+    """The torque of both laws (N.m) for given parameter values (I_R, k_r, delta): CAS's Eq 27 with
+    its estimates, NAS's Eq 34 with its effective estimates (hat - rho)."""
+    return _torque(nu2, nu2d, params_used, Omega, h, alpha, Ix, Iy, Iz)

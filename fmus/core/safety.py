@@ -22,6 +22,17 @@ for the paper's rate rule and floor contact):
   The flow is a body-axis velocity and the estimate inertial: equal at psi = 0 (the paper's
   trajectory); under a yaw the bound then also covers the rotation.
 
+The gazebo's flags: the real flight had a 3 m x 3 m x 2.4 m netted gazebo around it, which no
+flag of the flight code watches (it knows only the estimate). Where the *true* vehicle meets a
+net or the ceiling, the flight is over whatever the code believes, so these flags use the truth:
+
+* 11 gazebo ceiling: z_true > gazebo_height (default the paper's 2.4 m).
+* 12 gazebo net x: |x_true| > gazebo_half_x; 13 gazebo net y: |y_true| > gazebo_half_y
+  (default 1.5 m each: the paper's 3 m x 3 m, centred on the start).
+
+They are checked after the flight code's (1, 2, 3, 99): in a sample where both trip, the flight
+code's flag is named (it cut the motors at that moment; the contact happened at the same one).
+
 All inputs in SI: positions m, velocities m/s.
 """
 from __future__ import annotations
@@ -29,14 +40,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 NONE, GEOFENCE, POSITION_RATE, FLOOR_CONTACT, FLOW_ERROR = 0, 1, 2, 3, 99
+GAZEBO_CEILING, GAZEBO_NET_X, GAZEBO_NET_Y = 11, 12, 13
 FLAG_NAMES = {GEOFENCE: "geofence", POSITION_RATE: "position rate", FLOOR_CONTACT: "floor contact",
-              FLOW_ERROR: "flow error"}
+              FLOW_ERROR: "flow error", GAZEBO_CEILING: "gazebo ceiling", GAZEBO_NET_X: "gazebo net x",
+              GAZEBO_NET_Y: "gazebo net y"}
 
 
 @dataclass(frozen=True, kw_only=True)
 class SafetyBounds:
     """x_max, y_max [m] geofence half-widths; rate_max [m/s]; floor_z [m] (z up) and
-    takeoff_height [m] for floor contact; flow_error_max [m/s]."""
+    takeoff_height [m] for floor contact; flow_error_max [m/s]; gazebo_half_x, gazebo_half_y [m]
+    the nets' distances from the centre, gazebo_height [m] the ceiling."""
 
     x_max: float = 1.5
     y_max: float = 1.5
@@ -44,6 +58,9 @@ class SafetyBounds:
     floor_z: float = 0.0
     takeoff_height: float = 0.1
     flow_error_max: float = 6.0
+    gazebo_half_x: float = 1.5
+    gazebo_half_y: float = 1.5
+    gazebo_height: float = 2.4
 
 
 @dataclass(frozen=True)
@@ -96,16 +113,36 @@ def flow_error(flow_vx: float, flow_vy: float, vx: float, vy: float, B: SafetyBo
     return None
 
 
+def gazebo_ceiling(z_true: float, B: SafetyBounds) -> str | None:
+    """Why flag 11 trips (z_true > gazebo_height) or None; z in m, up."""
+    if z_true > B.gazebo_height:
+        return f"true z = {z_true:.6g} m > gazebo_height = {B.gazebo_height:g} m"
+    return None
+
+
+def gazebo_net(axis: str, true: float, half: float) -> str | None:
+    """Why a net flag trips (|true| > half, both in m) or None; ``axis`` names the position."""
+    if abs(true) > half:
+        return f"true |{axis}| = {abs(true):.6g} m > gazebo_half_{axis} = {half:g} m"
+    return None
+
+
 def check(*, x: float, y: float, vx: float, vy: float, vz: float, z_true: float, flow_vx: float,
-          flow_vy: float, airborne: bool, B: SafetyBounds) -> tuple[Trip | None, bool]:
-    """(the first flag that trips, in the order 1, 2, 3, 99, or None; the take-off latch after
-    this sample). ``airborne`` is the latch before it. The take-off test comes first, so a
-    sample cannot take off and hit the floor at once (takeoff_height >= floor_z)."""
+          flow_vy: float, airborne: bool, B: SafetyBounds, x_true: float = 0.0,
+          y_true: float = 0.0) -> tuple[Trip | None, bool]:
+    """(the first flag that trips, in the order 1, 2, 3, 99, 11, 12, 13, or None; the take-off
+    latch after this sample). ``airborne`` is the latch before it. The take-off test comes first,
+    so a sample cannot take off and hit the floor at once (takeoff_height >= floor_z)."""
     airborne = has_taken_off(z_true, airborne, B)
     for flag, why in ((GEOFENCE, geofence(x, y, B)),
                       (POSITION_RATE, position_rate(vx, vy, vz, B)),
                       (FLOOR_CONTACT, floor_contact(z_true, airborne, B)),
                       (FLOW_ERROR, flow_error(flow_vx, flow_vy, vx, vy, B))):
+        if why is not None:
+            return Trip(flag, why), airborne
+    for flag, why in ((GAZEBO_CEILING, gazebo_ceiling(z_true, B)),
+                      (GAZEBO_NET_X, gazebo_net("x", x_true, B.gazebo_half_x)),
+                      (GAZEBO_NET_Y, gazebo_net("y", y_true, B.gazebo_half_y))):
         if why is not None:
             return Trip(flag, why), airborne
     return None, airborne

@@ -135,3 +135,60 @@ def test_rho1_is_the_gradient_part_of_minus_lambda1_g1():
 def test_reference_model_step_decays_as_the_sampled_loop():
     m = ac.reference_model_step((1.0, 0.0, -1.0), (0.0, 0.0, 0.0), 198.65, 0.005)
     assert m == pytest.approx((1 - 198.65 * 0.005, 0.0, -(1 - 198.65 * 0.005)))
+
+
+# ------------------------------------------------------------------ saturation-aware options
+def test_advance_is_forward_euler_and_a_held_step_keeps_the_estimates_exactly():
+    est, rates, T = (1.2e-7, 0.013, 0.31), (3e-9, -0.4, 25.0), 0.005
+    assert ac.advance_estimates(est, rates, T) == tuple(e + T * d for e, d in zip(est, rates))  # the paper's law
+    assert ac.advance_estimates(est, rates, T, hold=False) == ac.advance_estimates(est, rates, T)
+    assert ac.advance_estimates(est, rates, T, hold=True) == est
+
+
+def test_projection_leaves_an_estimate_in_its_range_bit_for_bit():
+    rng = random.Random(3)
+    for _ in range(1000):
+        est = (rng.uniform(0.0, 1e-6), rng.uniform(0.0, 0.04), rng.uniform(-2.0, 2.0))
+        assert ac.project_estimates(est, 0.04, 2.0) == est
+    assert ac.project_estimates((0.0, 0.0, -2.0), 0.04, 2.0) == (0.0, 0.0, -2.0)  # the bounds belong to the range
+    assert ac.project_estimates((0.0, 0.04, 2.0), 0.04, 2.0) == (0.0, 0.04, 2.0)
+
+
+def test_projection_clips_what_leaves_the_range_to_its_bound():
+    assert ac.project_estimates((-1e-9, -0.015, 530.0), 0.04, 2.0) == (0.0, 0.0, 2.0)  # the fault flight's runaways
+    assert ac.project_estimates((5e-7, 3.0, -45.0), 0.04, 2.0) == (5e-7, 0.04, -2.0)
+
+
+def test_a_projected_estimate_never_leaves_its_range_under_any_adaptation():
+    """Projected after every step of a random, wild adaptation, CAS-style (the estimates the law
+    uses are the state) and NAS-style (the effective estimate hat - rho, rho moving each step)."""
+    rng = random.Random(11)
+    cas = (0.0, 0.0, 0.0)
+    nas = (0.0, 0.0, 0.0)
+    for _ in range(5000):
+        cas = ac.project_estimates(cas, 0.04, 2.0)
+        rho = (rng.gauss(0, 1e-7), abs(rng.gauss(0, 0.05)), rng.gauss(0, 3.0))
+        eff = ac.project_estimates(tuple(e - r for e, r in zip(nas, rho)), 0.04, 2.0)
+        for value in (cas, eff):
+            assert value[0] >= 0.0 and 0.0 <= value[1] <= 0.04 and -2.0 <= value[2] <= 2.0
+        nas = tuple(e + r for e, r in zip(eff, rho))
+        rates = (rng.gauss(0, 1e-4), rng.gauss(0, 5.0), rng.gauss(0, 500.0))
+        cas = ac.advance_estimates(cas, rates, 0.005)
+        nas = ac.advance_estimates(nas, rates, 0.005)
+
+
+@pytest.mark.parametrize("k_r_max,delta_max,bad", [(-0.01, 2.0, "k_r_max"), (0.04, -1.0, "delta_max"),
+                                                    (math.nan, 2.0, "k_r_max"), (0.04, math.inf, "delta_max")])
+def test_an_inverted_or_non_finite_projection_range_is_an_error_naming_it(k_r_max, delta_max, bad):
+    with pytest.raises(ValueError, match=f"^{bad} must be a finite number >= 0"):
+        ac.check_projection_range(k_r_max, delta_max)
+    ac.check_projection_range(0.0, 0.0)  # a range of one point is not inverted
+
+
+def test_the_adaptive_torque_is_cas_and_nas_torque():
+    nu2, nu2d, h = (0.4, -0.3, 0.2), (0.1, 0.05, -0.1), (0.3, 0.2, 0.1)
+    est, rho = (1e-7, 0.015, 0.3), (1e-9, 0.002, -0.05)
+    kw = dict(nu2=nu2, nu2d=nu2d, Omega=30.0, h=h, alpha=70.0, **INERTIA)
+    assert ac.adaptive_torque(params_used=est, **kw) == ac.cas_torque(estimates=est, **kw)
+    eff = tuple(e - r for e, r in zip(est, rho))
+    assert ac.adaptive_torque(params_used=eff, **kw) == ac.nas_torque(estimates=est, rho=rho, **kw)

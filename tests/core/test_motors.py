@@ -159,3 +159,99 @@ def test_thrust_priority_with_infeasible_thrust_clips_the_thrust_and_drops_the_t
 def test_thrust_priority_below_saturation_is_the_plain_mixer():
     req = (0.62, 2e-3, -3e-3, 2e-4)
     assert sample(*req, params=PRIORITY) == sample(*req)
+
+
+# ------------------------------------------------------------------ desaturation (yaw last)
+DESAT = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], desaturation=True)
+HOVER = V["m"] * V["g"]
+
+
+def test_desaturation_and_thrust_priority_are_two_rules_not_one():
+    with pytest.raises(ValueError, match="thrust_priority and desaturation"):
+        motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], thrust_priority=True, desaturation=True)
+
+
+def test_desaturation_below_saturation_is_the_plain_mixer():
+    req = (0.62, 2e-3, -3e-3, 2e-4)
+    assert sample(*req, params=DESAT) == sample(*req)
+    assert sample(*req).unmet == (False,) * 4
+
+
+def test_a_yaw_that_does_not_fit_costs_only_yaw():
+    """The flight's failure (docs/flight-test.md): a saturated yaw with per-motor clipping leaves
+    no pitch torque; yaw last keeps thrust and pitch exactly and gives yaw what is left."""
+    req = (HOVER, 0.0, 4e-3, 5e-3)  # 5e-3 N.m of yaw is three times what four motors can give
+    clipped = sample(*req)
+    assert clipped.saturated and abs(clipped.torques[1]) < 1e-3 * 4e-3  # pitch lost
+    assert clipped.unmet == (True, False, True, True)  # the clip also costs thrust
+    out = sample(*req, params=DESAT)
+    assert out.saturated and out.unmet == (False, False, False, True)
+    assert out.thrust == pytest.approx(HOVER, abs=1e-12)
+    assert out.torques[0] == pytest.approx(0.0, abs=1e-15) and out.torques[1] == pytest.approx(4e-3, abs=1e-15)
+    assert 0.0 < out.torques[2] < 5e-3  # yaw: what fits, in its direction
+    assert 500.0 in out.commands or 10.0 in out.commands  # as much yaw as fits: a motor at its limit
+    assert min(out.commands) >= 10.0 and max(out.commands) <= 500.0
+
+
+def test_a_tilt_that_does_not_fit_keeps_the_thrust_and_its_direction_and_drops_the_yaw():
+    req = (HOVER, 0.03, -0.02, 1e-4)
+    out = sample(*req, params=DESAT)
+    assert out.unmet == (False, True, True, True)
+    assert out.thrust == pytest.approx(HOVER, abs=1e-12)
+    s = out.torques[0] / req[1]
+    assert 0.0 < s < 1.0 and out.torques[1] / req[2] == pytest.approx(s, rel=1e-12)
+    assert out.torques[2] == pytest.approx(0.0, abs=1e-15)  # a tilt motor at its limit leaves no room for this yaw
+
+
+def test_desaturation_keeps_its_priorities_over_random_requests():
+    rng = np.random.default_rng(5)
+    k = P.cmd_per_newton
+    for _ in range(3000):
+        req = (HOVER * rng.uniform(0.0, 3.5), *(rng.normal(size=3) * [0.015, 0.015, 1.5e-3]))
+        out = sample(*req, params=DESAT)
+        assert all(10.0 <= c <= 500.0 for c in out.commands)
+        thrust = motors.saturate(k * req[0] / 4.0, 10.0, 500.0) * 4.0 / k
+        assert out.thrust == pytest.approx(thrust, abs=1e-12)
+        tilt = out.torques[0] / req[1]
+        assert -1e-12 <= tilt <= 1.0 + 1e-12 and out.torques[1] == pytest.approx(tilt * req[2], abs=1e-14)
+        yaw = out.torques[2] / req[3]
+        assert -1e-12 <= yaw <= 1.0 + 1e-12
+        if yaw < 1.0 - 1e-9:  # yaw given up only when no more fits: a motor at a limit
+            assert 500.0 in out.commands or 10.0 in out.commands
+        assert out.unmet[3] == (abs(out.torques[2] - req[3]) > 1e-9 * 4 * 500 / k * V["d"])
+
+
+def test_per_motor_clipping_reports_every_axis_it_changes():
+    out = sample(1.0, 0.02)  # two motors at 500: thrust and roll lost, pitch and yaw leak
+    assert out.saturated and out.unmet[0] and out.unmet[1]
+    assert out.unmet == motors.unmet_axes((1.0, 0.02, 0.0, 0.0), out.commands, P)
+
+
+# ------------------------------------------------------------------ rotor effectiveness
+def test_a_weak_rotor_delivers_its_share_of_the_commanded_force():
+    req = (HOVER, 1e-3, -1e-3, 1e-4)
+    whole = sample(*req)
+    weak = motors.motor_sample(*req, enable=True, state=(0.0,) * 4, h=H, P=P, effectiveness=(0.5, 1.0, 1.0, 1.0))
+    assert weak.commands == whole.commands  # the flight code does not know
+    assert weak.forces == (0.5 * whole.forces[0], *whole.forces[1:])
+    assert (weak.thrust, *weak.torques) == mixer.commands_from_forces(weak.forces, l=V["l"], d=V["d"])
+    assert weak.Omega == mixer.relative_rotor_speed(weak.forces, k_f=V["k_f"])
+    assert weak.thrust == pytest.approx(whole.thrust - 0.5 * whole.forces[0], abs=1e-15)
+
+
+def test_whole_rotors_are_no_rotor_fault_bit_for_bit():
+    req = (0.7, 2e-3, 1e-3, -2e-4)
+    lagged = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], motor_tau=0.02)
+    state = (0.15, 0.16, 0.17, 0.18)
+    for params in (P, lagged):
+        plain = motors.motor_sample(*req, enable=True, state=state, h=H, P=params)
+        assert motors.motor_sample(*req, enable=True, state=state, h=H, P=params, effectiveness=(1.0,) * 4) == plain
+
+
+def test_a_weak_rotor_behind_the_lag_keeps_the_lag_state_of_its_motor():
+    lagged = motors.MotorParams(l=V["l"], d=V["d"], k_f=V["k_f"], motor_tau=0.02)
+    state = (0.15, 0.16, 0.17, 0.18)
+    whole = motors.motor_sample(HOVER, 0.0, 0.0, 0.0, enable=True, state=state, h=H, P=lagged)
+    weak = motors.motor_sample(HOVER, 0.0, 0.0, 0.0, enable=True, state=state, h=H, P=lagged,
+                               effectiveness=(1.0, 0.25, 1.0, 1.0))
+    assert weak.state == whole.state and weak.forces[1] == 0.25 * whole.forces[1]

@@ -83,3 +83,43 @@ def test_check_names_the_first_flag_in_order_and_updates_the_take_off_latch():
 def test_fence_margin():
     assert safety.fence_margin(1.0, -0.2, B) == 0.5
     assert safety.fence_margin(0.0, -1.75, B) == -0.25
+
+
+# ------------------------------------------------------------------ the gazebo (true position)
+def test_the_gazebo_defaults_are_the_papers_3_by_3_by_2_4_m():
+    assert (B.gazebo_half_x, B.gazebo_half_y, B.gazebo_height) == (1.5, 1.5, 2.4)
+
+
+def test_the_ceiling_trips_beyond_the_gazebo_height_on_the_true_altitude():
+    assert safety.gazebo_ceiling(2.4, B) is None
+    why = safety.gazebo_ceiling(above(2.4), B)
+    assert why.startswith("true z = ") and why.endswith("> gazebo_height = 2.4 m")
+    trip, _ = safety.check(**{**CALM, "z_true": 8.46}, airborne=True, B=B)
+    assert (trip.flag, trip.name) == (11, "gazebo ceiling")
+
+
+@pytest.mark.parametrize("axis,flag", [("x", 12), ("y", 13)])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_net_trips_beyond_its_half_width_on_the_true_position(axis, flag, sign):
+    trip, _ = safety.check(**CALM, airborne=True, B=B, **{f"{axis}_true": sign * 1.5})
+    assert trip is None
+    trip, _ = safety.check(**CALM, airborne=True, B=B, **{f"{axis}_true": sign * above(1.5)})
+    assert (trip.flag, trip.name) == (flag, f"gazebo net {axis}")
+    assert trip.what.startswith(f"true |{axis}| = ") and trip.what.endswith(f"gazebo_half_{axis} = 1.5 m")
+    # the estimate inside the geofence does not matter: the vehicle is in the net
+    assert CALM[axis] == 0.0
+
+
+def test_the_flight_codes_flags_come_before_the_gazebos_and_the_gazebo_order_is_11_12_13():
+    trip, _ = safety.check(**{**CALM, "x": 2.0}, airborne=True, B=B, x_true=2.0)
+    assert trip.flag == safety.GEOFENCE  # same sample: the flight code's cut is named
+    trip, _ = safety.check(**{**CALM, "z_true": 3.0}, airborne=True, B=B, x_true=2.0, y_true=2.0)
+    assert trip.flag == safety.GAZEBO_CEILING
+    trip, _ = safety.check(**CALM, airborne=True, B=B, x_true=2.0, y_true=2.0)
+    assert trip.flag == safety.GAZEBO_NET_X
+    narrow = SafetyBounds(gazebo_half_x=0.5, gazebo_half_y=0.4, gazebo_height=1.0)
+    assert safety.check(**{**CALM, "z_true": 0.9}, airborne=True, B=narrow, y_true=0.41)[0].flag == safety.GAZEBO_NET_Y
+
+
+def test_every_flag_has_a_distinct_code_and_name():
+    assert len(set(safety.FLAG_NAMES.values())) == len(safety.FLAG_NAMES) == 7

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 import pytest
+from fmpy.fmi1 import FMICallException
 
 from _fmi import J2, STEP, fmu_instances, model_description  # noqa: F401 (fixture)
 
@@ -113,7 +114,7 @@ def test_cas_and_nas_interfaces_are_swappable(built_fmus):
         else:
             assert c == n
     ports = [v for v in cas if v[1] in ("input", "output")]
-    assert [v[0] for v in ports if v[1] == "input"] == list(INPUTS)
+    assert [v[0] for v in ports if v[1] == "input"] == [*INPUTS, "saturated"]  # saturated: added last, optional
     assert [v[0] for v in ports if v[1] == "output"] == [*TORQUES, *RATE_REFS, *HATS, *EFFS]
     # The same model structure: every output depends on exactly the same inputs.
     deps = {i: {u.variable.name: sorted(d.name for d in u.dependencies)
@@ -250,3 +251,102 @@ def test_alpha_discretisation_scales_only_the_alpha_term(built_fmus, fmu_instanc
         close(tau1, torque(INPUTS, P, T0, used, alpha_d(1000.0, T)))
         close(tau1 - rest, alpha_d(1000.0, T) / 1000.0 * (tau0 - rest), rel=1e-11)
         assert np.all(np.abs(tau1 - tau0) > 1e-4)  # the setting matters: ~80 % of the alpha term
+
+
+# ------------------------------------------------------------------ saturation-aware options
+OPTIONS_GAINS = {"AttitudeCAS": dict(gamma1=1e-6, gamma2=3e-2, gamma3=50.0),
+                 "AttitudeNAS": dict(lambda1=1e-5, lambda2=3e-4, lambda3=20.0)}
+
+
+def _wobble(k: int) -> dict:
+    """Inputs that keep the adaptation busy: rates away from their references, changing each step."""
+    return dict(p=0.5 * math.sin(0.3 * k), q=-0.4 * math.cos(0.2 * k), r=0.3 * math.sin(0.5 * k + 1.0),
+                phi=0.05 * math.sin(0.1 * k), theta=-0.04 * math.sin(0.15 * k), Omega=40.0 + 5.0 * math.sin(0.05 * k))
+
+
+def _run(fmu, steps: int, saturated=lambda k: 0.0) -> list:
+    rows = []
+    for k in range(steps):
+        t = T0 + k * STEP
+        fmu.set(**_wobble(k), saturated=saturated(k))
+        fmu.slave.doStep(t, STEP)
+        rows.append(fmu.get(*TORQUES, *RATE_REFS, *HATS, *EFFS))
+    return rows
+
+
+def _instance(built_fmus, fmu_instances, scheme, name, integers=None, **extra):
+    return fmu_instances(built_fmus[scheme], name, start_time=T0, integers=integers,
+                         **{**PARAMS, **OPTIONS_GAINS[scheme], **INPUTS, **extra})
+
+
+def test_the_options_are_off_by_default_and_the_input_defaults_to_never_saturated(built_fmus):
+    for scheme in SCHEMES:
+        v = {x.name: x for x in model_description(built_fmus[scheme]).modelVariables}
+        assert (v["saturation_hold"].type, v["saturation_hold"].start) == ("Integer", "0")
+        assert (v["estimate_projection"].type, v["estimate_projection"].start) == ("Integer", "0")
+        assert (float(v["k_r_max"].start), v["k_r_max"].unit, float(v["delta_max"].start), v["delta_max"].unit) == (
+            0.04, "N.m.s", 2.0, "rad/s2")
+        assert (v["saturated"].causality, float(v["saturated"].start), v["saturated"].unit) == ("input", 0.0, "1")
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_hold_never_saturated_and_a_range_never_reached_are_the_papers_law_bit_for_bit(built_fmus, fmu_instances, scheme):
+    # the flight's adaptation gains from a large k_r_hat0: k_r and I_R stay positive, delta moves both ways
+    gains = dict(gamma1=0.0, gamma2=3e-4) if scheme == "AttitudeCAS" else dict(lambda1=0.0, lambda2=3e-6)
+    frozen_IR = dict(gains, k_r_hat0=10.0)
+    plain = _run(_instance(built_fmus, fmu_instances, scheme, "plain", **frozen_IR), 60)
+    hold = _run(_instance(built_fmus, fmu_instances, scheme, "hold", integers={"saturation_hold": 1}, **frozen_IR), 60)
+    wide = _run(_instance(built_fmus, fmu_instances, scheme, "wide", integers={"estimate_projection": 1},
+                          k_r_max=1e6, delta_max=1e6, **frozen_IR), 60)
+    assert hold == plain and wide == plain
+    assert plain[-1][6:9] != plain[0][6:9]  # the estimates did move
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_a_step_the_mixer_reports_saturated_holds_the_estimates_exactly(built_fmus, fmu_instances, scheme):
+    """The mixer's report read at step k + 1 is its verdict on the torque of step k: that step's
+    adaptation is dropped, so the estimates published at k + 1 are those of step k."""
+    held = {10, 11, 12, 30}
+    rows = _run(_instance(built_fmus, fmu_instances, scheme, "held", integers={"saturation_hold": 1}), 40,
+                saturated=lambda k: 1.0 if k in held else 0.0)
+    plain = _run(_instance(built_fmus, fmu_instances, scheme, "free"), 40)
+    assert rows[:10] == plain[:10]
+    for k in range(1, 40):
+        same = rows[k][6:9] == rows[k - 1][6:9]
+        assert same == (k in held), k
+    assert rows[13][6:9] != plain[13][6:9]  # the held steps' adaptation is gone for good
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_projected_estimates_the_law_uses_never_leave_their_range(built_fmus, fmu_instances, scheme):
+    """Large gains and a narrow range: unprojected the estimates leave it at once; projected, what
+    the torque uses (CAS: the estimates; NAS: the effective estimates) stays inside every step."""
+    narrow = dict(k_r_max=0.005, delta_max=0.05, I_R_hat0=0.0, k_r_hat0=0.0, delta_hat0=0.0)
+    free = _run(_instance(built_fmus, fmu_instances, scheme, "free_narrow", **narrow), 80)
+    rows = _run(_instance(built_fmus, fmu_instances, scheme, "projected", integers={"estimate_projection": 1}, **narrow), 80)
+    used = slice(9, 12) if scheme == "AttitudeNAS" else slice(6, 9)
+    outside = [r for r in free if not (r[used][0] >= 0 and 0 <= r[used][1] <= 0.005 and abs(r[used][2]) <= 0.05)]
+    assert len(outside) > 20
+    for r in rows:
+        IR, kr, dl = r[used]
+        assert IR >= 0.0 and 0.0 <= kr <= 0.005 and -0.05 <= dl <= 0.05, r
+    if scheme == "AttitudeCAS":
+        assert all(r[6:9] == r[9:12] for r in rows)  # CAS: effective = raw
+    assert any(abs(r[used][2]) == 0.05 for r in rows)  # the bound is reached, not avoided
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("bad,value", [("k_r_max", -0.01), ("delta_max", -1.0)])
+def test_an_inverted_projection_range_fails_initialisation_naming_it(built_fmus, fmu_instances, scheme, bad, value):
+    fmu = fmu_instances(built_fmus[scheme], "inverted", initialize=False, **{bad: value})
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    assert f"parameter {bad} must be a finite number >= 0" in fmu.text()
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_an_unknown_option_mode_fails_initialisation_naming_it(built_fmus, fmu_instances, scheme):
+    fmu = fmu_instances(built_fmus[scheme], "unknown", initialize=False, integers={"saturation_hold": 2})
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    assert "saturation_hold" in fmu.text()

@@ -21,6 +21,9 @@ def _safety(load_fmu, built_fmus, stop=0, **start_values):
     (1, dict(y=1.5), dict(y=math.nextafter(1.5, 2.0))),
     (2, dict(vz=3.0), dict(vz=math.nextafter(3.0, 4.0))),
     (99, dict(flow_vy=6.0), dict(flow_vy=math.nextafter(6.0, 7.0))),
+    (11, dict(z_true=2.4), dict(z_true=math.nextafter(2.4, 3.0))),  # the gazebo: the true position
+    (12, dict(x_true=-1.5), dict(x_true=-math.nextafter(1.5, 2.0))),
+    (13, dict(y_true=1.5), dict(y_true=math.nextafter(1.5, 2.0))),
 ])
 def test_each_flag_trips_beyond_its_bound_and_latches(load_fmu, built_fmus, flag, at_bound, beyond):
     fmu = _safety(load_fmu, built_fmus)
@@ -80,15 +83,20 @@ def test_takeoff_height_below_the_floor_fails_initialisation(load_fmu, built_fmu
 def test_interface(built_fmus):
     md = model_description(built_fmus["FlightSafety"])
     v = {x.name: x for x in md.modelVariables}
-    assert [n for n, x in v.items() if x.causality == "input"] == ["x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy"]
+    assert [n for n, x in v.items() if x.causality == "input"] == ["x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy",
+                                                                  "x_true", "y_true"]
     assert [n for n, x in v.items() if x.causality == "output"] == ["crash_flag", "motor_enable", "fence_margin"]
     assert {n: v[n].unit for n in ("x", "vz", "z_true", "flow_vx", "crash_flag", "motor_enable", "fence_margin")} == {
         "x": "m", "vz": "m/s", "z_true": "m", "flow_vx": "m/s", "crash_flag": "1", "motor_enable": "1", "fence_margin": "m"}
     assert v["stop_on_crash"].type == "Integer" and v["stop_on_crash"].start == "1"
-    assert {n: float(v[n].start) for n in ("x_max", "y_max", "rate_max", "floor_z", "takeoff_height", "flow_error_max")} == {
-        "x_max": 1.5, "y_max": 1.5, "rate_max": 3.0, "floor_z": 0.0, "takeoff_height": 0.1, "flow_error_max": 6.0}
+    assert {n: float(v[n].start) for n in ("x_max", "y_max", "rate_max", "floor_z", "takeoff_height", "flow_error_max",
+                                           "gazebo_half_x", "gazebo_half_y", "gazebo_height")} == {
+        "x_max": 1.5, "y_max": 1.5, "rate_max": 3.0, "floor_z": 0.0, "takeoff_height": 0.1, "flow_error_max": 6.0,
+        "gazebo_half_x": 1.5, "gazebo_half_y": 1.5, "gazebo_height": 2.4}
+    assert {v[n].unit for n in ("x_true", "y_true", "gazebo_half_x", "gazebo_half_y", "gazebo_height")} == {"m"}
     deps = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
-    assert deps["crash_flag"] == deps["motor_enable"] == ["x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy"]
+    assert deps["crash_flag"] == deps["motor_enable"] == ["x", "y", "vx", "vy", "vz", "z_true", "flow_vx", "flow_vy",
+                                                          "x_true", "y_true"]
 
 
 def test_a_latched_flag_is_part_of_the_fmu_state(load_fmu, built_fmus):
@@ -104,3 +112,14 @@ def test_a_latched_flag_is_part_of_the_fmu_state(load_fmu, built_fmus):
     b.slave.freeFMUstate(state)
     step(b, 2 * H, H, **CALM)
     assert b.get("crash_flag", "motor_enable") == [2.0, 0.0]
+
+
+def test_a_gazebo_flag_is_named_in_the_warning_with_the_true_value(load_fmu, built_fmus):
+    fmu = _safety(load_fmu, built_fmus, stop=1)
+    step(fmu, 0.0, H, **CALM)
+    fmu.set(z_true=8.46)  # where nas_fault10 used to end: far above the 2.4 m ceiling
+    with pytest.raises(FMICallException):
+        fmu.slave.doStep(0.01, H)
+    (line,) = [m[3] for m in fmu.messages if m[1] == FMI_WARNING]
+    assert line == ("FlightSafety instance 'safety': crash flag 11 (gazebo ceiling): true z = 8.46 m > gazebo_height = 2.4 m "
+                    "at t = 0.01 s; stop_on_crash = 1: the run ends")

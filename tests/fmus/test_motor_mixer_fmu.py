@@ -98,7 +98,7 @@ def test_interface(built_fmus):
     md = model_description(built_fmus["MotorMixer"])
     v = {x.name: x for x in md.modelVariables}
     assert [n for n, x in v.items() if x.causality == "input"] == ["thrust", "tau_p", "tau_q", "tau_r", "motor_enable"]
-    assert [n for n, x in v.items() if x.causality == "output"] == list(OUT)
+    assert [n for n, x in v.items() if x.causality == "output"] == list(OUT) + ["sat_thrust", "sat_tau_p", "sat_tau_q", "sat_tau_r"]
     units = {"thrust": "N", "tau_p": "N.m", "motor_enable": "1", "thrust_out": "N", "tau_r_out": "N.m", "cmd3": "1",
              "f2": "N", "Omega": "rad/s", "saturated": "1", "cmd_per_newton": "1/N", "motor_tau": "s", "k_f": "N.s2"}
     assert {n: v[n].unit for n in units} == units
@@ -108,3 +108,66 @@ def test_interface(built_fmus):
     assert float(v["d"].start) == V["d"] and float(v["k_f"].start) == V["k_f"] and float(v["l"].start) == V["l"]
     for out in md.outputs:  # feedthrough: every output depends on every input
         assert [d.name for d in out.dependencies] == ["thrust", "tau_p", "tau_q", "tau_r", "motor_enable"]
+
+
+def test_desaturation_gives_up_yaw_and_reports_it_per_axis(load_fmu, built_fmus):
+    hover = V["m"] * V["g"]
+    request = dict(thrust=hover, tau_p=0.0, tau_q=4e-3, tau_r=5e-3)  # a yaw four motors cannot give
+    sat = ("sat_thrust", "sat_tau_p", "sat_tau_q", "sat_tau_r")
+    clip = _mixer(load_fmu, built_fmus)
+    step(clip, 0.0, H, **request)
+    assert values(clip, "saturated", *sat) == dict(saturated=1.0, sat_thrust=1.0, sat_tau_p=0.0, sat_tau_q=1.0, sat_tau_r=1.0)
+    fmu = start(load_fmu, built_fmus["MotorMixer"], "desat", integers={"desaturation": 1})
+    step(fmu, 0.0, H, **request)
+    got = values(fmu, *OUT, *sat)
+    assert (got["saturated"], got["sat_thrust"], got["sat_tau_p"], got["sat_tau_q"], got["sat_tau_r"]) == (1.0, 0.0, 0.0, 0.0, 1.0)
+    assert abs(got["thrust_out"] - hover) <= 1e-12 and abs(got["tau_q_out"] - 4e-3) <= 1e-15
+    assert 0.0 < got["tau_r_out"] < 5e-3
+    step(fmu, H, H, tau_q=0.0, tau_r=1e-4)  # fits: the plain mixer, nothing reported
+    assert values(fmu, "saturated", *sat) == dict.fromkeys(("saturated", *sat), 0.0)
+
+
+def test_thrust_priority_and_desaturation_together_fail_initialisation_naming_both(load_fmu, built_fmus):
+    fmu = load_fmu(built_fmus["MotorMixer"], "both")
+    for name in ("thrust_priority", "desaturation"):
+        fmu.slave.setInteger([fmu.vr[name]], [1])
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    assert "parameters thrust_priority = 1 and desaturation = 1 are two saturation rules" in fmu.text()
+
+
+@pytest.mark.parametrize("value", [1.5, -0.1])
+def test_a_rotor_effectiveness_outside_0_1_fails_initialisation_naming_it(load_fmu, built_fmus, value):
+    fmu = load_fmu(built_fmus["MotorMixer"], "bad", rotor3_effectiveness=value)
+    with pytest.raises(FMICallException):
+        fmu.slave.exitInitializationMode()
+    assert "rotor3_effectiveness" in fmu.text()
+
+
+def test_the_rotor_fault_acts_from_the_first_step_at_or_after_its_time(load_fmu, built_fmus):
+    hover = V["m"] * V["g"]
+    fmu = _mixer(load_fmu, built_fmus, thrust=hover, rotor_fault_time=2 * H, rotor1_effectiveness=0.5)
+    whole = hover / 4.0
+    assert fmu.get("f1")[0] == pytest.approx(whole, rel=1e-12)  # not at initialisation
+    step(fmu, 0.0, H, thrust=hover)
+    assert fmu.get("f1")[0] == pytest.approx(whole, rel=1e-12)
+    step(fmu, H, H)
+    assert fmu.get("f1")[0] == pytest.approx(whole, rel=1e-12)
+    step(fmu, 2 * H - 1e-12, H)  # within 1e-9 h of the fault time: its step
+    got = values(fmu, *OUT)
+    assert got["f1"] == 0.5 * (1530.7 * whole) / 1530.7 and got["f2"] == pytest.approx(whole, rel=1e-12)
+    assert got["cmd1"] == got["cmd2"]  # the commands do not know
+    assert got["thrust_out"] == pytest.approx(3.5 * whole, rel=1e-12)
+    f = tuple(got[f"f{i}"] for i in range(1, 5))
+    assert got["Omega"] == relative_rotor_speed(f, k_f=V["k_f"])
+    assert got["tau_r_out"] == pytest.approx(V["d"] * (f[0] - f[1] + f[2] - f[3]), rel=1e-12)
+
+
+def test_the_new_variables_come_last_so_the_old_value_references_stay(built_fmus):
+    md = model_description(built_fmus["MotorMixer"])
+    names = [v.name for v in md.modelVariables]
+    assert names[-10:] == ["desaturation", "rotor_fault_time", "rotor1_effectiveness", "rotor2_effectiveness",
+                           "rotor3_effectiveness", "rotor4_effectiveness", "sat_thrust", "sat_tau_p", "sat_tau_q", "sat_tau_r"]
+    v = {x.name: x for x in md.modelVariables}
+    assert v["desaturation"].start == "0" and float(v["rotor_fault_time"].start) == 0.0
+    assert {float(v[f"rotor{i}_effectiveness"].start) for i in range(1, 5)} == {1.0}

@@ -37,7 +37,8 @@ def test_the_roles_as_declared():
         ("motor_enable", "1", True)]
     assert [v.name for v in mixer.outputs if not v.optional] == ["thrust_out", "tau_p_out", "tau_q_out", "tau_r_out"]
     assert {v.name for v in mixer.outputs if v.optional} == {"Omega", "saturated", *(f"cmd{i}" for i in range(1, 5)),
-                                                              *(f"f{i}" for i in range(1, 5))}
+                                                              *(f"f{i}" for i in range(1, 5)),
+                                                              "sat_thrust", "sat_tau_p", "sat_tau_q", "sat_tau_r"}
     est = load_role("state_estimator")
     assert all(v.optional for v in est.inputs)
     assert [(v.name, v.unit) for v in est.outputs] == [(v.name, v.unit) for v in load_role("plant").outputs][:12]

@@ -94,7 +94,9 @@ def test_roles_are_the_declared_contracts():
         ("thrust", "N"), ("phi_ref", "rad"), ("theta_ref", "rad"), ("psi_ref", "rad")]
     att = load_role("attitude_controller")
     assert [v.name for v in att.inputs] == ["phi_ref", "theta_ref", "psi_ref", "phi", "theta", "psi",
-                                            "p", "q", "r", "Omega"]
+                                            "p", "q", "r", "Omega", "saturated"]
+    # the mixer's saturation report is optional: a controller without it (today's third-party ones) still fits
+    assert [v.name for v in att.inputs if v.optional] == ["saturated"]
     optional = {v.name: v.unit for v in att.outputs if v.optional}
     assert optional == {"I_R_hat": "kg.m2", "I_R_eff": "kg.m2", "k_r_hat": "N.m.s", "k_r_eff": "N.m.s",
                         "delta_hat": "rad/s2", "delta_eff": "rad/s2"}

@@ -350,3 +350,29 @@ def test_an_unknown_option_mode_fails_initialisation_naming_it(built_fmus, fmu_i
     with pytest.raises(FMICallException):
         fmu.slave.exitInitializationMode()
     assert "saturation_hold" in fmu.text()
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_the_deferred_adaptation_of_the_hold_is_part_of_the_fmu_state(built_fmus, fmu_instances, scheme):
+    """Saved between two steps (an advance waiting for the mixer's verdict), restored into a fresh
+    instance: both continue alike, held step included."""
+    held = {4}  # read at step 4: the verdict on step 3's torque, so step 4 publishes step 3's estimates
+    a = _instance(built_fmus, fmu_instances, scheme, "saved", integers={"saturation_hold": 1})
+    _run(a, 3)
+    saved = a.slave.serializeFMUstate(a.slave.getFMUstate())
+    b = _instance(built_fmus, fmu_instances, scheme, "restored", integers={"saturation_hold": 1})
+    state = b.slave.deSerializeFMUstate(saved)
+    b.slave.setFMUstate(state)
+    b.slave.freeFMUstate(state)
+
+    def rest(fmu):
+        rows = []
+        for k in range(3, 8):
+            fmu.set(**_wobble(k), saturated=1.0 if k in held else 0.0)
+            fmu.slave.doStep(T0 + k * STEP, STEP)
+            rows.append(fmu.get(*TORQUES, *HATS, *EFFS))
+        return rows
+
+    ra, rb = rest(a), rest(b)
+    assert ra == rb
+    assert ra[1][3:6] == ra[0][3:6] and ra[2][3:6] != ra[1][3:6]  # held once, then adapting again

@@ -227,8 +227,8 @@ class AttitudeNAS(AttitudeController):
         if self.estimate_projection:
             eff = (est[0] - rho[0], est[1] - rho[1], est[2] - rho[2])
             used = self._projected(eff)
-            if used != eff:  # move the raw estimates by what the clip removed
-                self._estimates = (used[0] + rho[0], used[1] + rho[1], used[2] + rho[2])
+            if used != eff:  # move a clipped raw estimate by what the clip removed (the others stay as they are)
+                self._estimates = tuple(e if u == f else u + r for e, u, f, r in zip(est, used, eff, rho))
             tau = ac.adaptive_torque(nu2=nu2, nu2d=nu2d, params_used=used, Omega=self.Omega, h=h, alpha=alpha, **inertia)
             self._publish_torque_and_effective(tau, used)
         else:

@@ -6,7 +6,8 @@ import time
 from pathlib import Path
 
 from . import flight_stats as st
-from .flight import FlightData, parameter_value, replay_command, rows_of, sensitivity
+from .campaigns import relative, rows_of
+from .flight_data import FlightData, parameter_value, replay_command, sensitivity
 from .flight_manifest import FlightManifest
 
 AXES = ("x", "y", "z")
@@ -34,18 +35,11 @@ def write_document(m: FlightManifest, data: FlightData, figs: list, out_dir: Pat
     lines += _sensitivity(m, data)
     lines += _uncertain(m, data)
     lines += ["## Reproduce", "", "```", command, "```", "",
-              f"One flight again (results.csv, plots): `uavcosim run {_rel(m.scenario(m.seed_scenario, m.schemes[0]))} "
+              f"One flight again (results.csv, plots): `uavcosim run {relative(m.scenario(m.seed_scenario, m.schemes[0]))} "
               f"--set {m.seed_key}=N`.", ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines), encoding="utf-8")
     return path
-
-
-def _rel(p: Path) -> str:
-    try:
-        return str(p.relative_to(Path.cwd()))
-    except ValueError:
-        return str(p)
 
 
 def _paper_checks(m: FlightManifest, nas: list[dict]) -> dict[str, list[bool | None]]:
@@ -283,7 +277,7 @@ def _uncertain(m: FlightManifest, data: FlightData) -> list[str]:
              "these runs used (the scenario's, else the FMU's default) and whether the sensitivity varies it.", "",
              "| parameter | what | value used | varied |", "| --- | --- | --- | --- |"]
     for u in m.uncertain:
-        levels = {"noise": m.noise, "lag": m.lag}.get(u.swept or "")
+        levels = {sw.name: sw.levels for sw in m.sweeps}.get(u.swept or "")
         lines.append(f"| `{u.key}` | {u.what} | {_value_used(m, u.key)} | "
                      + (", ".join(f"{v:g}" for v in levels) if levels else "no") + " |")
     return lines + [""]

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .flight_data import FlightData, sensitivity
+from .flight_manifest import FlightManifest
 from .report import COLORS, Series, _plt
 
 # Figs 12-14: (file stem, title, unit, [(label, desired column, true column, estimate column)])
@@ -122,3 +124,22 @@ def figure_sensitivity(sweeps: dict, path: Path) -> None:
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def make_figures(m: FlightManifest, data: FlightData, fig_dir: Path) -> list[tuple[str, Path]]:
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    series = {s: r.series for s, r in data.replays.items() if r.series is not None}
+    seeds = {s: r.seed for s, r in data.replays.items()}
+    figs = []
+    if series:
+        for stem, title, unit, rows in TRACKING_FIGURES:
+            path = fig_dir / f"{stem}.png"
+            figure_tracking(series, seeds, title, unit, rows, path)
+            figs.append((title, path))
+        path = fig_dir / "fig15_path3d.png"
+        figure_path3d(series, seeds, m.gazebo, path)
+        figs.append(("3-D path with the gazebo's bounds (Fig 15)", path))
+    path = fig_dir / "sensitivity.png"
+    figure_sensitivity(sensitivity(m, data), path)
+    figs.append(("Sensitivity to the noise level and the motor lag", path))
+    return figs

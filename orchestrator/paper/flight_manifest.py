@@ -5,21 +5,37 @@ Scenario names are templates with ``{scheme}``, relative to the manifest's folde
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
+from .manifest_reader import ManifestReader, read_crash_flags
 from .report import load_manifest_document
 
 KIND = "flight"
 GROUP_KEYS = ("fitness", "fitness_estimate", "step_response", "step_response_estimate")
 
 
+SWEEPS = ("noise", "lag", "drag")  # [sensitivity] <name>_key, <name>, <name>_baseline; drag is optional
+
+
 @dataclass(frozen=True)
 class Uncertain:
     key: str  # comp.var
     what: str
-    swept: str | None  # "noise" | "lag" | None
+    swept: str | None  # one of SWEEPS, or None
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One sensitivity sweep: ``key`` at each of ``levels`` (the [seeds] flights fly ``baseline``)."""
+
+    name: str  # one of SWEEPS
+    key: str
+    levels: list[float]
+    baseline: float | None
+    label: str  # the figure's x axis and the table's sweep column
+    scale: float  # level -> the label's unit
 
 
 @dataclass
@@ -51,6 +67,17 @@ class FlightManifest:
     uncertain: list[Uncertain]
     paper: dict
     stop_time: float | None = None  # s; None: the scenarios' own
+    drag_key: str = ""  # optional third sweep: the plant's rotational drag
+    drag: list[float] = field(default_factory=list)
+    drag_baseline: float | None = None
+
+    @property
+    def sweeps(self) -> list[Sweep]:
+        out = [Sweep("noise", self.noise_key, self.noise, self.noise_baseline, f"noise multiplier ({self.noise_key}) [1]", 1.0),
+               Sweep("lag", self.lag_key, self.lag, self.lag_baseline, f"motor lag ({self.lag_key}) [ms]", 1000.0)]
+        if self.drag:
+            out.append(Sweep("drag", self.drag_key, self.drag, self.drag_baseline, f"rotational drag ({self.drag_key}) [N m s]", 1.0))
+        return out
 
     @property
     def folder(self) -> Path:
@@ -69,41 +96,12 @@ def is_flight_manifest(doc: dict) -> bool:
     return doc.get("kind") == KIND
 
 
-_KIND_WORDS = {str: "a string", int: "a whole number", dict: "a table", list: "a list", bool: "true or false"}
-
-
-class _Reader:
-    """Typed getters that collect 'FILE: key: expected ...' problems and return a default."""
-
-    def __init__(self, path: Path):
-        self.path, self.errors = path, []
-
-    def get(self, table: dict, key: str, where: str, kind, default=None, *, required=True, check=None, expected=""):
-        full = f"{where}.{key}" if where else key
-        if key not in table:
-            if required:
-                self.errors.append(f"{self.path}: {full}: missing; expected {expected or _KIND_WORDS.get(kind, 'a number')}")
-            return default
-        v = table[key]
-        ok = isinstance(v, kind) and not (isinstance(v, bool) and kind is not bool) and (check is None or check(v))
-        if not ok:
-            self.errors.append(f"{self.path}: {full}: expected {expected or _KIND_WORDS.get(kind, 'a number')}, got {v!r}")
-            return default
-        return v
-
-    def numbers(self, table: dict, key: str, where: str, *, lo: float = 0.0) -> list[float]:
-        v = self.get(table, key, where, list, [], expected=f"a non-empty list of distinct numbers >= {lo:g}",
-                     check=lambda x: bool(x) and all(isinstance(e, int | float) and not isinstance(e, bool) and e >= lo for e in x)
-                     and len(set(x)) == len(x))
-        return [float(e) for e in v]
-
-
 def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> FlightManifest:
     """Read and check the manifest; ``seeds`` caps every seed count (a smaller report). Raises
     InputError listing every problem, each with the file and key."""
     path = Path(path).resolve()
     doc = load_manifest_document(path)
-    r = _Reader(path)
+    r = ManifestReader(path)
     if not is_flight_manifest(doc):
         r.errors.append(f"{path}: kind: expected \"{KIND}\" (a flight report manifest), got {doc.get('kind')!r}")
     schemes = r.get(doc, "schemes", "", list, [], expected="a non-empty list of scheme names such as [\"nas\", \"cas\"]",
@@ -128,7 +126,9 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
         noise_key=r.get(sens, "noise_key", "sensitivity", str, ""), noise=r.numbers(sens, "noise", "sensitivity"),
         lag_key=r.get(sens, "lag_key", "sensitivity", str, ""), lag=r.numbers(sens, "lag", "sensitivity"),
         noise_baseline=_baseline(r, sens, "noise"), lag_baseline=_baseline(r, sens, "lag"),
-        crash_flags=_crash_flags(r, doc), gazebo=_gazebo(r, doc), uncertain=_uncertain(r, doc),
+        drag_key=r.get(sens, "drag_key", "sensitivity", str, "", required="drag" in sens),
+        drag=r.numbers(sens, "drag", "sensitivity") if "drag" in sens else [], drag_baseline=_baseline(r, sens, "drag"),
+        crash_flags=read_crash_flags(r, doc), gazebo=_gazebo(r, doc), uncertain=_uncertain(r, doc),
         paper=r.get(doc, "paper", "", dict, {}, required=False),
         stop_time=r.get(doc, "stop_time", "", int | float, None, required=False, check=pos, expected="a number of seconds > 0"),
     )
@@ -137,7 +137,7 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
             r.errors.append(f"--seeds: expected a whole number >= 1, got {seeds}")
         else:
             m.seed_count, m.case_seeds, m.sens_seeds = seeds, min(m.case_seeds, seeds), min(m.sens_seeds, seeds)
-    if m.sens_scenario != m.seed_scenario and (m.noise_baseline is not None or m.lag_baseline is not None):
+    if m.sens_scenario != m.seed_scenario and any(sw.baseline is not None for sw in m.sweeps):
         r.errors.append(f"{path}: sensitivity: a *_baseline takes its points from the [seeds] flights, so sensitivity.scenario "
                         f"must be seeds.scenario ({m.seed_scenario!r}), got {m.sens_scenario!r}")
     if m.sens_seeds > m.seed_count:
@@ -149,24 +149,14 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
     return m
 
 
-def _baseline(r: _Reader, sens: dict, name: str) -> float | None:
+def _baseline(r: ManifestReader, sens: dict, name: str) -> float | None:
     v = r.get(sens, f"{name}_baseline", "sensitivity", int | float, None, required=False,
               expected=f"one of sensitivity.{name}'s levels (the one the [seeds] flights fly)",
               check=lambda x: x in (sens.get(name) or []))
     return None if v is None else float(v)
 
 
-def _crash_flags(r: _Reader, doc: dict) -> dict[int, str]:
-    out = {}
-    for k, v in r.get(doc, "crash_flags", "", dict, {}).items():
-        if not (k.lstrip("-").isdigit() and isinstance(v, str)):
-            r.errors.append(f"{r.path}: crash_flags.{k}: expected <integer flag> = \"name\", got {k} = {v!r}")
-        else:
-            out[int(k)] = v
-    return out
-
-
-def _gazebo(r: _Reader, doc: dict) -> dict[str, tuple[float, float]]:
+def _gazebo(r: ManifestReader, doc: dict) -> dict[str, tuple[float, float]]:
     gz = r.get(doc, "gazebo", "", dict, {})
     out = {}
     for axis in "xyz":
@@ -176,18 +166,19 @@ def _gazebo(r: _Reader, doc: dict) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _uncertain(r: _Reader, doc: dict) -> list[Uncertain]:
+def _uncertain(r: ManifestReader, doc: dict) -> list[Uncertain]:
     out = []
     for j, u in enumerate(r.get(doc, "uncertain", "", list, [], required=False, expected="[[uncertain]] tables",
                                 check=lambda x: all(isinstance(e, dict) for e in x))):
         where = f"uncertain[{j}]"
         key = r.get(u, "key", where, str, "", expected="'component.variable'", check=lambda x: x.count(".") >= 1)
-        swept = r.get(u, "swept", where, str, None, required=False, expected='"noise" or "lag"', check=lambda x: x in ("noise", "lag"))
+        swept = r.get(u, "swept", where, str, None, required=False, expected=" or ".join(f'"{n}"' for n in SWEEPS),
+                      check=lambda x: x in SWEEPS)
         out.append(Uncertain(key, r.get(u, "what", where, str, ""), swept))
     return out
 
 
-def _check_scenarios(r: _Reader, m: FlightManifest) -> None:
+def _check_scenarios(r: ManifestReader, m: FlightManifest) -> None:
     templates = [("seeds.scenario", m.seed_scenario), ("sensitivity.scenario", m.sens_scenario)]
     templates += [(f"cases.scenarios[{j}]", t) for j, t in enumerate(m.case_scenarios)]
     for key, template in templates:

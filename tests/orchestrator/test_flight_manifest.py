@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from uavcosim.errors import InputError
-from uavcosim.paper.flight import campaign_designs
+from uavcosim.paper.flight_data import campaign_designs
 from uavcosim.paper.flight_manifest import load_flight_manifest
 
 ROOT = Path(__file__).resolve().parents[2]

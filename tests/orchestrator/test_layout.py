@@ -63,3 +63,47 @@ def test_no_module_of_ours_shadows_a_standard_library_module():
                  if (f.suffix == ".py" or f.is_dir() and (f / "__init__.py").is_file())
                  and f.stem in sys.stdlib_module_names]
     assert shadowing == []
+
+
+def _paper_import_graph() -> dict[str, set[str]]:
+    """module -> the modules of the paper subpackage it imports (at the top or inside a function)."""
+    paper = {f.stem for f in (PKG / "paper").glob("*.py")} - {"__init__"}
+    graph = {}
+    for name in paper:
+        tree = ast.parse((PKG / "paper" / f"{name}.py").read_text(encoding="utf-8"))
+        deps = set()
+        for n in ast.walk(tree):
+            if isinstance(n, ast.ImportFrom) and n.level == 1:
+                deps |= {n.module.split(".")[0]} if n.module else {a.name for a in n.names}
+            elif isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("uavcosim.paper."):
+                deps.add(n.module.split(".")[2])
+        graph[name] = deps & paper
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every import circle, each as the path that closes it (depth-first from each module)."""
+    cycles = []
+
+    def visit(node: str, path: list[str]) -> None:
+        for dep in sorted(graph[node]):
+            if dep in path:
+                cycles.append(path[path.index(dep):] + [dep])
+            else:
+                visit(dep, path + [dep])
+
+    for start in sorted(graph):
+        visit(start, [start])
+    return cycles
+
+
+def test_the_paper_subpackage_imports_one_way():
+    """The reports' shape (manifest -> campaigns -> data -> statistics -> figures, document ->
+    the report): no module of orchestrator/paper/ reaches itself through its imports, so a new
+    report adds modules on top, never a circle."""
+    graph = _paper_import_graph()
+    assert "flight_data" in graph["flight_document"]  # the graph is read at all
+    assert _cycles(graph) == []
+    # the check can fail: the old circle (flight_document importing from flight) is found
+    graph["flight_document"] = graph["flight_document"] | {"flight"}
+    assert ["flight", "flight_document", "flight"] in _cycles(graph)

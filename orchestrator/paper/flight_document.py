@@ -250,7 +250,7 @@ def _figures(m: FlightManifest, data: FlightData, figs: list) -> list[str]:
 
 def _sensitivity(m: FlightManifest, data: FlightData) -> list[str]:
     sens = sensitivity(m, data)
-    lines = ["## Sensitivity: noise level and motor lag", "",
+    lines = [f"## Sensitivity: {m.sweep_words()}", "",
              f"{m.sens_seeds} seeds per point ({m.seed_key} = {m.first_seed} ... {m.first_seed + m.sens_seeds - 1}), "
              f"both schemes: the Table 6 average fitness (true position; mean and 5-95 % band over the flights that flew) and "
              "the share of flights that crashed or were lost.", "", "![sensitivity](figures/sensitivity.png)", "",

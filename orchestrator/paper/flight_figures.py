@@ -141,5 +141,5 @@ def make_figures(m: FlightManifest, data: FlightData, fig_dir: Path) -> list[tup
         figs.append(("3-D path with the gazebo's bounds (Fig 15)", path))
     path = fig_dir / "sensitivity.png"
     figure_sensitivity(sensitivity(m, data), path)
-    figs.append(("Sensitivity to the noise level and the motor lag", path))
+    figs.append((f"Sensitivity to {m.sweep_words('the ')}", path))
     return figs

@@ -17,6 +17,7 @@ GROUP_KEYS = ("fitness", "fitness_estimate", "step_response", "step_response_est
 
 
 SWEEPS = ("noise", "lag", "drag")  # [sensitivity] <name>_key, <name>, <name>_baseline; drag is optional
+SWEEP_WORDS = {"noise": "noise level", "lag": "motor lag", "drag": "rotational drag"}
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,11 @@ class FlightManifest:
     drag_key: str = ""  # optional third sweep: the plant's rotational drag
     drag: list[float] = field(default_factory=list)
     drag_baseline: float | None = None
+
+    def sweep_words(self, article: str = "") -> str:
+        """The sweeps in words: "noise level and motor lag" (``article`` before each: "the ")."""
+        words = [article + SWEEP_WORDS[sw.name] for sw in self.sweeps]
+        return " and ".join(words) if len(words) < 3 else ", ".join(words[:-1]) + " and " + words[-1]
 
     @property
     def sweeps(self) -> list[Sweep]:

@@ -1,5 +1,5 @@
 """`uavcosim report --setting flight --seeds 1` end to end: the checked-in flight manifest with one
-seed per scheme, per sensitivity point and per other scenario, on the real flight scenarios (28
+seed per scheme, per sensitivity point and per other scenario, on the real flight scenarios (32
 flights). The report, its figures and its tables must exist, and its numbers must be the campaign
 rows' (which are what `uavcosim run ... --set sensors.seed=N` gives: checked too); `--reuse`
 renders the same tables again without running.
@@ -48,7 +48,7 @@ def test_report_tables_and_figures_exist_and_are_referenced(flight_report):
         assert f"](figures/{name})" in text
     assert (flight_report / "tables" / "flights.csv").is_file() and (flight_report / "tables" / "crashes.csv").is_file()
     timing = json.loads((flight_report / "timing.json").read_text())
-    assert set(timing) >= {"campaign seeds", "campaign noise", "campaign lag", "replays (Figs 12-15, crash flags)", "total"}
+    assert set(timing) >= {"campaign seeds", "campaign noise", "campaign lag", "campaign drag", "replays (Figs 12-15, crash flags)", "total"}
 
 
 @pytest.mark.parametrize("scheme", ["nas", "cas"])
@@ -84,11 +84,23 @@ def test_replayed_flight_has_its_rows_metrics_and_the_replay_command_gives_them_
     assert again["metrics"] == replay["metrics"]
 
 
+def test_the_drag_sweep_and_the_uncertain_drag_and_disturbance_are_in_the_report(flight_report):
+    text = (flight_report / "report.md").read_text()
+    uncertain = {c[0]: c for c in section_rows(text, "## Uncertain parameters")}
+    assert uncertain["`plant.k_r`"][2:] == ["0.02 (FMU default)", "0.02, 0.005, 0.001"]
+    assert uncertain["`plant.delta`"][3] == "no" and uncertain["`plant.delta`"][2].startswith("0.2 ")
+    sens = section_rows(text, "## Sensitivity")
+    drag = [c for c in sens if c[0] == "rotational drag (plant.k_r) [N m s]"]
+    assert [c[1] for c in drag] == ["0.02", "0.005", "0.001"]
+    rows = read_journal(flight_report / "runs" / "flight_drag").values()
+    assert sorted({r["plant.k_r"] for r in rows}) == [0.001, 0.005]  # 0.02: the [seeds] flights
+
+
 def test_crashes_csv_lists_every_flight_that_did_not_fly(flight_report):
     with open(flight_report / "tables" / "crashes.csv") as f:
         listed = {(r["campaign"], r["scenario"], r["seed"]) for r in csv.DictReader(f)}
     expected = set()
-    for name in ("seeds", "cases", "noise", "lag"):
+    for name in ("seeds", "cases", "noise", "lag", "drag"):
         for r in read_journal(flight_report / "runs" / f"flight_{name}").values():
             if r["status"] != "complete":
                 expected.add((name, r["scenario"], str(r["sensors.seed"])))

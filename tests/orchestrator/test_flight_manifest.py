@@ -22,6 +22,10 @@ def test_the_checked_in_manifest_loads_and_designs_at_least_200_seeds_per_scheme
     assert m.noise_baseline == 1.0 and m.lag_baseline == 0.0
     assert designs["noise"][1]["sensors.noise_scale"] == [0.0, 0.5, 2.0, 3.0, 4.0] and 0.0 not in designs["lag"][1]["mixer.motor_tau"]
     assert len(designs["lag"][1]["sensors.seed"]) == m.sens_seeds
+    # the plant's rotational drag (issue 25): Table 1's 0.02 is the baseline, 0.005 and 0.001 are flown
+    assert (m.drag_key, m.drag, m.drag_baseline) == ("plant.k_r", [0.02, 0.005, 0.001], 0.02)
+    assert designs["drag"][1]["plant.k_r"] == [0.005, 0.001]
+    assert {u.key: u.swept for u in m.uncertain if u.key.startswith("plant.")} == {"plant.k_r": "drag", "plant.delta": None}
     assert m.scenario(m.seed_scenario, "cas") == ROOT / "scenarios" / "flight" / "cas_nominal.toml"
     assert m.paper["table6"]["nas"]["mean"] == 91.6827 and m.paper["table7"]["nas"]["y"]["peak_time"] == "none"
     small = load_flight_manifest(MANIFEST, seeds=3)  # --seeds caps every count

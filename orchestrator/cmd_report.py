@@ -1,8 +1,10 @@
 """``uavcosim report [--out DIR] [--step H] [--setting NAME ...]``: rerun the paper's experiments, write one report.
 
-A setting of the manifest with its own ``manifest`` (the flight test, scenarios/flight/report.toml)
-is a report of its own kind: seed campaigns through the campaign engine, written into
-``DIR/flight/`` (orchestrator/paper/flight.py).
+A setting of the manifest with its own ``manifest`` is a report of its own kind, seed campaigns
+through the campaign engine: the flight test (scenarios/flight/report.toml, into ``DIR/flight/``,
+orchestrator/paper/flight.py) and the fault envelope (scenarios/flight/report_faults.toml, into
+``DIR/flight-faults/``, orchestrator/paper/envelope.py). A setting with ``on_request = true`` runs
+only when ``--setting`` names it (the fault envelope: it takes far longer than the rest).
 """
 from __future__ import annotations
 
@@ -28,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--jobs", type=int, default=2, help="runs in parallel (default 2: the machine's cores)")
     p.add_argument("--reuse", action="store_true", help="re-render from the runs already in DIR/runs (DIR/flight/runs) instead of running again")
     p.add_argument("--seeds", type=int, metavar="N", help="flight setting: noise seeds per scheme (default the flight manifest's; "
-                   "also caps the seeds of its sensitivity sweeps and other scenarios)")
+                   "also caps the seeds of its sensitivity sweeps and other scenarios); flight-faults: seeds per cell "
+                   "(also caps the adaptive stage's extra seeds)")
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -42,7 +45,7 @@ def _split_settings(manifest: dict, manifest_path: Path, chosen: list[str] | Non
     for name in chosen or []:
         if name not in settings:
             raise InputError(f"{manifest_path}: --setting {name}: no such setting; settings: {', '.join(settings)}")
-    names = chosen or list(settings)
+    names = chosen or [s for s in settings if not settings[s].get("on_request", False)]
     return [s for s in names if "manifest" not in settings[s]], [s for s in names if "manifest" in settings[s]]
 
 
@@ -50,16 +53,17 @@ def run(args: argparse.Namespace) -> int:
     manifest_path = Path(args.manifest)
     doc = report.load_manifest_document(manifest_path)
     out = Path(args.out)
+    from .paper.envelope_manifest import is_envelope_manifest
     from .paper.flight_manifest import is_flight_manifest
 
-    if is_flight_manifest(doc):  # --manifest names a flight manifest itself
-        return _run_flight(manifest_path, out, args)
+    if is_flight_manifest(doc) or is_envelope_manifest(doc):  # --manifest names a manifest of its own kind itself
+        return _run_own(manifest_path, out, args)
     manifest = report.check_manifest(doc, manifest_path)
     paper, own = _split_settings(manifest, manifest_path, args.setting)
     if paper:
         _run_paper(manifest, manifest_path, paper, out, args)
     for name in own:
-        _run_flight(manifest_path.parent / manifest["settings"][name]["manifest"], out, args)
+        _run_own(manifest_path.parent / manifest["settings"][name]["manifest"], out, args)
     return 0
 
 
@@ -91,15 +95,21 @@ def _run_paper(manifest: dict, manifest_path: Path, settings: list[str], out: Pa
         raise RunError(f"no experiment completed; see {path}")
 
 
-def _run_flight(flight_manifest: Path, out: Path, args: argparse.Namespace) -> int:
+def _run_own(own_manifest: Path, out: Path, args: argparse.Namespace) -> int:
+    """A report of its own kind (its manifest's ``kind``: flight, flight-faults) into DIR/<kind>/."""
     from .cmd_build import cli_builder
     from .interrupts import immediate
-    from .paper import flight
-    from .paper.flight_manifest import load_flight_manifest
 
-    m = load_flight_manifest(flight_manifest, seeds=args.seeds)
-    with immediate("while the flight campaigns ran"):  # the runs are in the campaign workers' sandboxes
-        path = flight.run_flight_report(m, out / "flight", command=_command(args), reuse=args.reuse, builder=cli_builder,
-                                        log=lambda msg: print(msg, file=sys.stderr, flush=True), own_output=out)
+    kind = report.load_manifest_document(own_manifest).get("kind")
+    if kind == "flight-faults":
+        from .paper.envelope import run_envelope_report as run_report
+        from .paper.envelope_manifest import load_envelope_manifest as load
+    else:
+        from .paper.flight import run_flight_report as run_report
+        from .paper.flight_manifest import load_flight_manifest as load
+    m = load(own_manifest, seeds=args.seeds)
+    with immediate(f"while the {kind} campaigns ran"):  # the runs are in the campaign workers' sandboxes
+        path = run_report(m, out / str(kind), command=_command(args), reuse=args.reuse, builder=cli_builder,
+                          log=lambda msg: print(msg, file=sys.stderr, flush=True), own_output=out)
     print(f"report: {path}", file=sys.stderr)
     return 0

@@ -8,9 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import InputError
 from .manifest_reader import ManifestReader, read_crash_flags
-from .report import load_manifest_document
 
 KIND = "flight"
 GROUP_KEYS = ("fitness", "fitness_estimate", "step_response", "step_response_estimate")
@@ -106,22 +104,15 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
     """Read and check the manifest; ``seeds`` caps every seed count (a smaller report). Raises
     InputError listing every problem, each with the file and key."""
     path = Path(path).resolve()
-    doc = load_manifest_document(path)
-    r = ManifestReader(path)
-    if not is_flight_manifest(doc):
-        r.errors.append(f"{path}: kind: expected \"{KIND}\" (a flight report manifest), got {doc.get('kind')!r}")
-    schemes = r.get(doc, "schemes", "", list, [], expected="a non-empty list of scheme names such as [\"nas\", \"cas\"]",
-                    check=lambda x: bool(x) and all(isinstance(s, str) and s for s in x) and len(set(x)) == len(x))
+    r, doc = ManifestReader.open(path, KIND, "a flight report manifest")
+    schemes = r.schemes(doc)
     groups = {k: r.get(doc, k, "", str, k, expected="a metric group name of the scenarios") for k in GROUP_KEYS}
     pos = lambda x: x > 0  # noqa: E731
     sd, sens = (r.get(doc, k, "", dict, {}, expected=f"a [{k}] table") for k in ("seeds", "sensitivity"))
     cs = r.get(doc, "cases", "", dict, {}, required=False, expected="a [cases] table")
     m = FlightManifest(
-        path=path, title=r.get(doc, "title", "", str, "Flight test"), schemes=schemes,
-        seed_key=r.get(doc, "seed_key", "", str, "sensors.seed"), crash_flag=r.get(doc, "crash_flag", "", str, ""),
+        path=path, title=r.get(doc, "title", "", str, "Flight test"), schemes=schemes, **r.runs(doc),
         groups=groups, overshoot_band=float(r.get(doc, "overshoot_band", "", int | float, 2.0, required=False, check=lambda x: x >= 0)),
-        workers=r.get(doc, "workers", "", int, 2, required=False, check=pos),
-        timeout=float(r.get(doc, "timeout", "", int | float, 120.0, required=False, check=pos)),
         seed_scenario=r.get(sd, "scenario", "seeds", str, ""), first_seed=r.get(sd, "first", "seeds", int, 1),
         seed_count=r.get(sd, "count", "seeds", int, 1, check=pos, expected="a whole number >= 1"),
         case_scenarios=r.get(cs, "scenarios", "cases", list, [], required=False, expected="a list of scenario templates",
@@ -136,7 +127,6 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
         drag=r.numbers(sens, "drag", "sensitivity") if "drag" in sens else [], drag_baseline=_baseline(r, sens, "drag"),
         crash_flags=read_crash_flags(r, doc), gazebo=_gazebo(r, doc), uncertain=_uncertain(r, doc),
         paper=r.get(doc, "paper", "", dict, {}, required=False),
-        stop_time=r.get(doc, "stop_time", "", int | float, None, required=False, check=pos, expected="a number of seconds > 0"),
     )
     if seeds is not None:
         if seeds < 1:
@@ -149,9 +139,7 @@ def load_flight_manifest(path: Path | str, *, seeds: int | None = None) -> Fligh
     if m.sens_seeds > m.seed_count:
         r.errors.append(f"{path}: sensitivity.seeds: {m.sens_seeds} is more than seeds.count = {m.seed_count} (it takes the first seeds of [seeds])")
     _check_scenarios(r, m)
-    if r.errors:
-        raise InputError(r.errors[0] if len(r.errors) == 1 else f"{path}: invalid flight report manifest ({len(r.errors)} problems):\n"
-                         + "\n".join(f"  - {e}" for e in r.errors))
+    r.raise_if_any("flight report manifest")
     return m
 
 

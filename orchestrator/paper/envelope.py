@@ -75,10 +75,10 @@ def write_tables(m: EnvelopeManifest, data: EnvelopeData, folder: Path) -> None:
                          "; ".join(f"{k}: {v}" for k, v in s.flags.items())])
     with open(folder / "crashes.csv", "w", newline="", encoding="utf-8") as f:
         w = csv.writer(f)
-        w.writerow(["campaign", "scenario", "seed", "outcome", "why", "t_end_s", "message", "replay"])
+        w.writerow(["campaign", "run_id", "scenario", "seed", "outcome", "why", "t_end_s", "message", "replay"])
         for name, camp in data.campaigns.items():
             for r in camp.rows:
                 o = st.outcome(r, m.crash_flag, m.crash_flags)
                 if o.kind != "flew":
-                    w.writerow([name, r["scenario"], r.get(m.seed_key), o.kind, o.why, st.end_time(r), (r.get("message") or "")[:300],
+                    w.writerow([name, r["run_id"], r["scenario"], r.get(m.seed_key), o.kind, o.why, st.end_time(r), (r.get("message") or "")[:300],
                                 replay_command(m, data, name, r)])

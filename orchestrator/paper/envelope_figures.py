@@ -22,14 +22,15 @@ def figure_envelope(stats: dict[tuple[str, float], dict[str, dict[float, CellSta
     for i, drag in enumerate(drags):
         for j, (name, label) in enumerate(sets):
             ax = axes[i, j]
-            for scheme, by_level in stats.get((name, drag), {}).items():
+            for k, (scheme, by_level) in enumerate(stats.get((name, drag), {}).items()):
                 color = COLORS.get(scheme, "tab:green")
+                xs = x + 0.8 * (k - 0.5)  # the schemes side by side, so that neither's interval hides the other's
                 cells = [by_level.get(v) for v in levels]
                 if quantity == "crash":
                     y = np.array([np.nan if c is None or not c.n else c.share for c in cells])
                     lo = np.array([np.nan if c is None or not c.n else c.lo for c in cells])
                     hi = np.array([np.nan if c is None or not c.n else c.hi for c in cells])
-                    ax.errorbar(x, y, yerr=[y - lo, hi - y], marker="o", color=color, capsize=3, label=f"{scheme.upper()} crash share")
+                    ax.errorbar(xs, y, yerr=[y - lo, hi - y], marker="o", color=color, capsize=3, label=f"{scheme.upper()} crash share")
                 else:
                     y = np.array([np.nan if c is None or not c.fitness.n else c.fitness.mean for c in cells])
                     lo = np.array([np.nan if c is None or not c.fitness.n else c.fitness.p5 for c in cells])

@@ -106,7 +106,7 @@ def test_crashes_csv_lists_every_flight_that_did_not_fly_and_its_replay_gives_th
     crash = listed[-1]  # the last campaign's: an option set beyond today's
     argv = shlex.split(crash["replay"])
     assert argv[:2] == ["uavcosim", "run"]
-    proc = uavcosim(*argv[2:], "--out", tmp_path / "run", "--quiet", "--no-plots")
+    proc = uavcosim(*argv[1:], "--out", tmp_path / "run", "--quiet", "--no-plots")
     assert proc.returncode == 0, proc.stderr[-2000:]
     again = flatten(json.loads((tmp_path / "run" / "metrics.json").read_text())["metrics"])
     row = next(r for r in _rows(out)[crash["campaign"]] if r["run_id"] == crash["run_id"])

@@ -155,3 +155,29 @@ def test_bad_manifest_names_file_and_key(tmp_path):
     p.write_text('kind = "flight"\n')
     with pytest.raises(InputError, match=r'kind: expected "flight-faults"'):
         load_envelope_manifest(p)
+
+
+def test_the_paper_manifest_names_the_fault_envelope_and_runs_it_only_on_request(capsys, monkeypatch):
+    import tomllib
+
+    from uavcosim.cli import main
+    from uavcosim.cmd_report import _split_settings
+
+    doc = tomllib.loads((ROOT / "scenarios" / "paper" / "report.toml").read_text())
+    assert (ROOT / "scenarios" / "paper" / doc["settings"]["flight-faults"]["manifest"]).resolve() == MANIFEST
+    paper, own = _split_settings(doc, MANIFEST, None)  # `uavcosim report` without --setting
+    assert "flight-faults" not in paper + own and "flight" in own
+    assert _split_settings(doc, MANIFEST, ["flight-faults"]) == ([], ["flight-faults"])
+    monkeypatch.chdir(ROOT)
+    assert main(["report", "--setting", "flight-faults", "--seeds", "0"]) == 2
+    assert "--seeds: expected a whole number >= 1, got 0" in capsys.readouterr().err
+
+
+def test_the_checked_in_manifest_designs_every_cell_of_issue_25():
+    m = load_envelope_manifest(MANIFEST)
+    designs, _ = stage1(m)
+    assert [o.name for o in m.option_sets] == ["today", "desat", "hold", "project"] and m.schemes == ["nas", "cas"]
+    assert sum(d.size for d in designs.values()) == 2 * 4 * (7 + 2 + 1) * 3 * 20
+    assert (m.seed_count, m.extra_seeds, m.between, m.flies, m.confidence) == (20, 20, (5.0, 95.0), 95.0, 0.95)
+    for d in designs.values():  # every scenario file exists (faults-physics's option files among them)
+        assert all(p.is_file() for _, _, p in d.scenarios)

@@ -74,22 +74,26 @@ def verdict(m: EnvelopeManifest, stats: Stats) -> list[str]:
              f"Remark 5: NAS keeps tracking after abrupt actuator faults where CAS does not. Below, for each rotational drag and "
              f"option set, the levels at which exactly one scheme flies (>= {m.flies:g} % of its seeds), with the difference of "
              f"the crash shares and its {100 * m.confidence:g} % Newcombe interval (\"beyond the noise\" when it excludes 0).", ""]
-    tally = {a: [], b: []}
+    tally, noise = {a: [], b: []}, 0
     for drag in m.drag:
         for o in m.option_sets:
             sp = es.splits(levels, by_level(stats, o.name, a, drag), by_level(stats, o.name, b, drag), (a, b), m.flies, m.confidence)
             for s in sp:
                 if s.significant:
                     tally[s.flies].append((drag, o.name, s.level))
+                else:
+                    noise += 1
             lows = {s: es.lowest_flown(levels, by_level(stats, o.name, s, drag), m.flies) for s in (a, b)}
             where = "; ".join(f"{s.flies.upper()} flies where {s.fails.upper()} does not at {es.fmt_split(s)}" for s in sp)
             lines.append(f"- {m.drag_key} = {drag:g}, {o.label}: lowest level flown {a.upper()} {es.fmt_pct(lows[a])}, "
                          f"{b.upper()} {es.fmt_pct(lows[b])}. " + (where + "." if sp else "No level at which only one scheme flies."))
-    lines += [""] + _remark5_summary(m, tally, a, b) + [""] + _options_verdict(m, stats, levels, (a, b)) + [""] + _profiles_verdict(m, stats, (a, b))
+    lines += [""] + _remark5_summary(m, tally, a, b, noise) + [""] + _options_verdict(m, stats, levels, (a, b)) + [""] + _profiles_verdict(m, stats, (a, b))
     return lines + [""]
 
 
-def _remark5_summary(m: EnvelopeManifest, tally: dict, a: str, b: str) -> list[str]:
+def _remark5_summary(m: EnvelopeManifest, tally: dict, a: str, b: str, noise: int = 0) -> list[str]:
+    """``tally[scheme]``: (drag, option set, level) where it flies and the other does not, beyond
+    the noise; ``noise``: how many such levels were within it."""
     def where(items):
         return ", ".join(f"{es.fmt_pct(lvl)} ({m.option_set(o).name}, {m.drag_key} = {d:g})" for d, o, lvl in items)
 
@@ -103,24 +107,35 @@ def _remark5_summary(m: EnvelopeManifest, tally: dict, a: str, b: str) -> list[s
                 f"the reverse at {where(tally[b])}.")
     else:
         head = (f"**Remark 5 is not borne out in flight**: at no level, option set and drag does one scheme fly where the "
-                f"other does not beyond the noise of {m.seed_count}+ seeds; the envelopes are the same within it.")
+                f"other does not beyond the noise ({m.seed_count} seed{'s' if m.seed_count != 1 else ''} per cell, more where the share was uncertain; "
+                f"{noise} level{'s' if noise != 1 else ''} where only one flies, each within it): the data do not separate the "
+                f"two schemes' envelopes.")
     return [head]
 
 
 def _options_verdict(m: EnvelopeManifest, stats: Stats, levels: list[float], schemes: tuple[str, str]) -> list[str]:
-    """Which option lowers each scheme's lowest flown level, at each drag (the cumulative steps)."""
+    """Which option lowers (or raises) each scheme's lowest flown level, at each drag: the
+    cumulative steps in the manifest's order, and the set that flies lowest."""
     lines = ["Which option makes the difference (the lowest level flown as each option is added, in the manifest's order):", ""]
     for drag in m.drag:
         for s in schemes:
             lows = [(o.name, es.lowest_flown(levels, by_level(stats, o.name, s, drag), m.flies)) for o in m.option_sets]
-            steps = es.option_steps(lows)
-            best = max(steps, key=lambda t: _drop(t[1], t[2]), default=None)
-            text = ", ".join(f"+ {m.option_set(name).label.split(' + ')[-1]} {es.fmt_pct(before)} -> {es.fmt_pct(after)}"
-                             for name, before, after in steps)
-            decisive = (f"the largest step: {m.option_set(best[0]).label.split(' + ')[-1]}" if best and _drop(best[1], best[2]) > 0
+            steps = []
+            for name, before, after in es.option_steps(lows):
+                what = ("lowers it" if es.lowered(before, after) else "raises it" if es.lowered(after, before) else "leaves it")
+                steps.append(f"+ {_added(m, name)} {what} ({es.fmt_pct(before)} -> {es.fmt_pct(after)})")
+            best = min(lows, key=lambda t: (1.1 if t[1] is None else t[1]))
+            biggest = max(es.option_steps(lows), key=lambda t: _drop(t[1], t[2]), default=None)
+            decisive = (f"the largest step down: {_added(m, biggest[0])}" if biggest and _drop(biggest[1], biggest[2]) > 0
                         else "no option lowers it")
-            lines.append(f"- {s.upper()}, {m.drag_key} = {drag:g}: {m.option_sets[0].name} {es.fmt_pct(lows[0][1])}; {text}: {decisive}.")
+            lines.append(f"- {s.upper()}, {m.drag_key} = {drag:g}: {m.option_sets[0].name} {es.fmt_pct(lows[0][1])}; " + "; ".join(steps)
+                         + f". {decisive.capitalize()}; the set that flies lowest: {best[0]} ({es.fmt_pct(best[1])}).")
     return lines
+
+
+def _added(m: EnvelopeManifest, name: str) -> str:
+    """What an option set adds to the one before it (the last part of its label)."""
+    return m.option_set(name).label.split(" + ")[-1]
 
 
 def _drop(before: float | None, after: float | None) -> float:

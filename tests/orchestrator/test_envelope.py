@@ -117,8 +117,9 @@ def test_the_verdict_follows_the_numbers_either_way(tmp_path):
     nas_better = _data(m, plan, base | {("nas", 0.4, 1): 0, ("cas", 0.4, 1): 20, ("nas", 0.4, 0): 20, ("cas", 0.4, 0): 20})
     text = "\n".join(verdict(m, all_stats(m, nas_better)))
     assert "**Remark 5 holds in flight" in text and "NAS flies where CAS does not at 40 %" in text
-    assert "the largest step: desaturating mixer" in text
-    assert "- NAS, plant.k_r = 0.02: today 50 %; + desaturating mixer 50 % -> 40 %" in text  # the option that made it
+    assert "The largest step down: desaturating mixer" in text
+    assert "- NAS, plant.k_r = 0.02: today 50 %; + desaturating mixer lowers it (50 % -> 40 %)" in text  # the option that made it
+    assert "+ hold while saturated raises it (40 % -> none)" in text and "the set that flies lowest: desat (40 %)" in text
     cas_better = _data(m, plan, base | {("nas", 0.4, 0): 20, ("cas", 0.4, 0): 0})
     text = "\n".join(verdict(m, all_stats(m, cas_better)))
     assert "**The opposite of Remark 5**: CAS flies where NAS does not" in text and "never the reverse" in text

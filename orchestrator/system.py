@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
-from .fmi.binary import binary_problem, initialisation_problem
+from .fmi.binary import binary_problems, initialisation_problems
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
+from .fmi.units import compare_units
 from .fmi.variable_types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
 from .fmi.variable_types import kind as type_kind
-from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
 from .problems import Problem, errors_of, file_of, raise_if_errors, suggest
 
@@ -301,44 +301,43 @@ def _check_initialisation(sc: Scenario, comps: dict[str, ComponentModel], proble
 
     Only ours: their initialisation checks parameters and start values only (docs/interfaces.md),
     whereas a third party's may depend on its connected inputs, which only the run sets. The
-    components are probed side by side (each probe is a process of its own)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    def probe(name: str) -> tuple[str, str | None]:
-        cm, spec = comps[name], sc.components[name]
-        start = []
-        for var, value in spec.start_values().items():
-            v = cm.lookup(var)
-            start.append((v.type, v.vr, value))
-        return name, initialisation_problem(cm.path, cm.md.coSimulation.modelIdentifier, cm.md.guid, tuple(start),
-                                            sc.start_time)
-
+    components are probed together in one process (one per FMU only if it dies), and a probe that
+    passed before with the same FMU content and start values is not run again (fmi/probe_cache.py)."""
     ours = [n for n, cm in comps.items() if not is_fmi3(cm.md) and OUR_BUILD_TOOL in (cm.md.generationTool or "")]
-    with ThreadPoolExecutor(max(1, len(ours))) as pool:
-        for name, why in pool.map(probe, ours):
-            if why is not None:
-                problems.append(Problem("error", f"{sc.where('components', name)}: {comps[name].path.name} refuses the "
-                                        f"scenario's start values at initialisation: {why}"))
+    requests = []
+    for name in ours:
+        cm, spec = comps[name], sc.components[name]
+        start = tuple((cm.lookup(var).type, cm.lookup(var).vr, value) for var, value in spec.start_values().items())
+        requests.append((cm.path, cm.md.coSimulation.modelIdentifier, cm.md.guid, start, sc.start_time))
+    for name, why in zip(ours, initialisation_problems(requests)):
+        if why is not None:
+            problems.append(Problem("error", f"{sc.where('components', name)}: {comps[name].path.name} refuses the "
+                                    f"scenario's start values at initialisation: {why}"))
 
 
 def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str, ComponentModel]:
     comps: dict[str, ComponentModel] = {}
+    read: dict[str, tuple] = {}  # name -> (path, model description or the message why not)
     for name, spec in sc.components.items():
         path = spec.resolve_fmu(fmu_dir)
-        where = lambda *k, _n=name: sc.where("components", _n, *k)  # noqa: E731
         try:
-            md = read_model_description(path)
+            read[name] = (path, read_model_description(path))
         except InputError as exc:
             msg = str(exc)
             if spec.builtin is not None and not path.is_file():
-                msg = f"{where('fmu')}: built component '{spec.builtin}' not found at {path} (run `uavcosim build` first, or pass --fmu-dir / set UAVCOSIM_FMU_DIR)"
-            else:
-                msg = f"{where('fmu')}: {msg}"
-            problems.append(Problem("error", msg))
+                msg = f"built component '{spec.builtin}' not found at {path} (run `uavcosim build` first, or pass --fmu-dir / set UAVCOSIM_FMU_DIR)"
+            read[name] = (path, msg)
+    described = [n for n, (_, md) in read.items() if not isinstance(md, str)]
+    whys = dict(zip(described, binary_problems([(read[n][0], read[n][1].coSimulation.modelIdentifier, is_fmi3(read[n][1]),
+                                                 read[n][1].guid) for n in described])))  # one probe process for all
+    for name, spec in sc.components.items():
+        path, md = read[name]
+        where = lambda *k, _n=name: sc.where("components", _n, *k)  # noqa: E731
+        if isinstance(md, str):
+            problems.append(Problem("error", f"{where('fmu')}: {md}"))
             continue
-        why = binary_problem(path, md.coSimulation.modelIdentifier, is_fmi3(md), md.guid)
-        if why is not None:
-            problems.append(Problem("error", f"{where('fmu')}: {path}: {why}"))
+        if whys[name] is not None:
+            problems.append(Problem("error", f"{where('fmu')}: {path}: {whys[name]}"))
             continue
         cm = comps[name] = component_model(spec, path, md, sc.step, where, problems)
         if cm.ratio > 1 and sc.n_steps % cm.ratio:

@@ -25,6 +25,9 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import NamedTuple
+
+from . import probe_cache
 
 LOAD_TIMEOUT_S = 20.0
 PROBE_HOST = Path(__file__).resolve().with_name("probe_host.py")
@@ -52,34 +55,62 @@ def library_suffix() -> str:
 def binary_problem(path: Path, model_identifier: str, fmi3: bool = False, guid: str | None = None) -> str | None:
     """Why the FMU's binary for this platform cannot be used, or None; with ``guid`` (FMI 2.0)
     also why a pythonfmu FMU cannot be instantiated."""
-    path = Path(path)
-    try:
-        st = path.stat()
-    except OSError:
-        return None  # a missing FMU file is reported by the reader
-    return _binary_problem(str(path.resolve()), st.st_size, st.st_mtime_ns, model_identifier, fmi3,
-                           None if fmi3 else guid)
+    return binary_problems([(path, model_identifier, fmi3, guid)])[0]
+
+
+def binary_problems(requests: list[tuple]) -> list[str | None]:
+    """:func:`binary_problem` for each ``(path, model_identifier, fmi3, guid)``, the probes of all
+    of them in as few throw-away processes as possible (:func:`_probe_all`)."""
+    answers: list = [None] * len(requests)
+    jobs: dict[int, _Job] = {}
+    for i, (path, model_identifier, fmi3, guid) in enumerate(requests):
+        path = Path(path)
+        try:
+            st = path.stat()
+        except OSError:
+            continue  # a missing FMU file is reported by the reader
+        found = _binary_job(str(path.resolve()), st.st_size, st.st_mtime_ns, model_identifier, fmi3,
+                            None if fmi3 else guid)
+        if isinstance(found, _Job):
+            jobs[i] = found
+        else:
+            answers[i] = found
+    for i, why in zip(jobs, _probe_all(list(jobs.values()))):
+        answers[i] = why
+    return answers
 
 
 def initialisation_problem(path: Path, model_identifier: str, guid: str, start: tuple, start_time: float) -> str | None:
     """Why the FMI 2.0 FMU cannot be initialised with ``start`` ((type, value reference, value),
     set before initialisation mode as the run does) at ``start_time``, or None."""
-    path = Path(path)
-    st = path.stat()
-    return _initialisation_problem(str(path.resolve()), st.st_size, st.st_mtime_ns, model_identifier, guid,
-                                   tuple(start), float(start_time))
+    return initialisation_problems([(path, model_identifier, guid, start, start_time)])[0]
+
+
+def initialisation_problems(requests: list[tuple]) -> list[str | None]:
+    """:func:`initialisation_problem` for each ``(path, model_identifier, guid, start, start_time)``,
+    all probed in one throw-away process (one per FMU only if that process dies)."""
+    jobs = []
+    for path, model_identifier, guid, start, start_time in requests:
+        member = f"binaries/{platform_folder()}/{model_identifier}{library_suffix()}"
+        jobs.append(_Job(Path(path).resolve(), member, {"guid": guid, "start": [list(s) for s in start],
+                                                        "start_time": float(start_time)}))
+    return _probe_all(jobs)
+
+
+class _Job(NamedTuple):
+    """One probe: load the FMU's library ``member`` and, with ``instantiate`` (guid, optional
+    start values and start time), instantiate (and initialise) it."""
+
+    fmu: Path
+    member: str
+    instantiate: dict | None
 
 
 @functools.lru_cache(maxsize=256)
-def _initialisation_problem(path: str, _size: int, _mtime: int, model_identifier: str, guid: str, start: tuple,
-                            start_time: float) -> str | None:
-    member = f"binaries/{platform_folder()}/{model_identifier}{library_suffix()}"
-    return _probe(Path(path), member, {"guid": guid, "start": [list(s) for s in start], "start_time": start_time})
-
-
-@functools.lru_cache(maxsize=256)
-def _binary_problem(path: str, _size: int, _mtime: int, model_identifier: str, fmi3: bool,
-                    guid: str | None = None) -> str | None:
+def _binary_job(path: str, _size: int, _mtime: int, model_identifier: str, fmi3: bool,
+                guid: str | None = None) -> _Job | str | None:
+    """What the archive's listing says (a problem, or None when there is nothing to probe), or
+    the probe that must run."""
     folder = platform_folder(fmi3)
     if folder is None:
         return None
@@ -98,43 +129,97 @@ def _binary_problem(path: str, _size: int, _mtime: int, model_identifier: str, f
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
         return f"no binary for this platform ({want}); binaries for: {', '.join(have) or 'none'}"
     python_inside = PYTHONFMU_MARKER in names  # only then is there code that instantiation imports
-    return _probe(fmu, want, {"guid": guid} if guid is not None and python_inside else None)
+    return _Job(fmu, want, {"guid": guid} if guid is not None and python_inside else None)
 
 
-def _probe(fmu: Path, member: str, instantiate: dict | None) -> str | None:
-    """Run probe_host.py on the FMU's library ``member``: load it and, with ``instantiate``
-    (guid, optional start values), instantiate (and initialise) it; the problem, or None."""
+def _probe_all(jobs: list[_Job]) -> list[str | None]:
+    """Each job's problem, or None. A job that passed before with the same FMU content, probe and
+    interpreter is answered from the disk cache (probe_cache.py); the others run in one probe
+    process per kind (loading only, or instantiating), and whatever that process did not answer
+    (it died or hung on one of them) runs again one job per process, so that a crash is told
+    apart and blamed on its own FMU."""
+    answers: list = [None] * len(jobs)
+    todo: dict[int, str] = {}  # job index -> cache key
+    for i, job in enumerate(jobs):
+        key = probe_cache.key(job.fmu, job.member, job.instantiate)
+        if key in _ANSWERED:  # this process asked before (a run checks its system twice)
+            answers[i] = _ANSWERED[key]
+        elif not probe_cache.passed(key):
+            todo[i] = key
+    for instantiating in (False, True):
+        group = [i for i in todo if (jobs[i].instantiate is not None) == instantiating]
+        if not group:
+            continue
+        done = _run_probe([jobs[i] for i in group]) if len(group) > 1 else {}
+        for pos, i in enumerate(group):
+            answers[i] = _ANSWERED[todo[i]] = done[pos] if pos in done else _run_probe([jobs[i]])[0]
+            if answers[i] is None:
+                probe_cache.record_pass(todo[i])
+    return answers
+
+
+_ANSWERED: dict[str, str | None] = {}  # cache key -> answer, for the life of the process
+
+
+def _run_probe(jobs: list[_Job]) -> dict[int, str | None]:
+    """Run probe_host.py on ``jobs`` (all loading only, or all instantiating) in one process;
+    the answers it gave, by position (a job missing: the process died or hung there)."""
+    instantiating = jobs[0].instantiate is not None
     with tempfile.TemporaryDirectory(prefix="uavcosim-bin-") as tmp:
-        root = fmu if fmu.is_dir() else Path(tmp)
-        if not fmu.is_dir():  # the library may need the other libraries beside it; instantiation the resources
-            folder = member.rsplit("/", 1)[0] + "/"
-            with zipfile.ZipFile(fmu) as z:
-                z.extractall(tmp, [n for n in z.namelist() if n.startswith(folder)
-                                   or instantiate is not None and n.startswith("resources/")])
-        lib = root / member
-        spec = {"library": str(lib)}
-        if instantiate is not None:
-            (root / "resources").mkdir(exist_ok=True)
-            spec.update(instantiate, instantiate=True, resources=(root / "resources").as_uri())
+        specs, roots = [], []
+        for n, job in enumerate(jobs):
+            root = job.fmu if job.fmu.is_dir() else Path(tmp) / str(n)
+            if not job.fmu.is_dir():  # the library may need the other libraries beside it; instantiation the resources
+                folder = job.member.rsplit("/", 1)[0] + "/"
+                with zipfile.ZipFile(job.fmu) as z:
+                    z.extractall(root, [m for m in z.namelist() if m.startswith(folder)
+                                        or instantiating and m.startswith("resources/")])
+            spec = {"library": str(root / job.member)}
+            if instantiating:
+                (root / "resources").mkdir(parents=True, exist_ok=True)
+                spec.update(job.instantiate, instantiate=True, resources=(root / "resources").as_uri())
+            specs.append(spec)
+            roots.append(root)
         # loading only: -I -S (no site packages, no environment; only ctypes is needed, faster);
         # instantiating: the run's interpreter and environment, which the FMU's code will see, but
         # never the script's own folder on sys.path (-P): a module there would shadow the standard
         # library's for the FMU's code
-        flags = ["-I", "-S"] if instantiate is None else ["-P"]
+        flags = ["-P"] if instantiating else ["-I", "-S"]
         try:
-            r = subprocess.run([sys.executable, *flags, str(PROBE_HOST), json.dumps(spec)], capture_output=True,
-                               text=True, timeout=LOAD_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            what = "loading it" if instantiate is None else "loading and instantiating it"
-            return f"{member}: {what} did not finish within {LOAD_TIMEOUT_S:g} s"
-    if r.returncode == 0:
+            r = subprocess.run([sys.executable, *flags, str(PROBE_HOST)], input=json.dumps(specs), capture_output=True,
+                               text=True, timeout=LOAD_TIMEOUT_S + 2.0 * (len(jobs) - 1))
+            out, err, returncode = r.stdout, r.stderr, r.returncode
+        except subprocess.TimeoutExpired as exc:
+            out = exc.stdout.decode(errors="replace") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+            err, returncode = "", None
+    answers: dict[int, str | None] = {}
+    for line in out.splitlines():
+        try:
+            answer = json.loads(line)
+            n = answer["index"]
+        except (ValueError, KeyError, TypeError):
+            continue  # something the FMU printed
+        answers[n] = _verdict(answer, jobs[n].member, specs[n]["library"], roots[n])
+    if len(jobs) == 1 and 0 not in answers:  # a single job always gets an answer
+        member = jobs[0].member
+        if returncode is None:
+            what = "loading and instantiating it" if instantiating else "loading it"
+            answers[0] = f"{member}: {what} did not finish within {LOAD_TIMEOUT_S:g} s"
+        elif returncode < 0:
+            answers[0] = f"{member}: loading it killed the test process (signal {-returncode})"
+        else:
+            last = (err.strip().splitlines() or ["(no message)"])[-1].replace(specs[0]["library"], member)
+            answers[0] = f"{member} cannot be loaded: {last}"
+    return answers
+
+
+def _verdict(answer: dict, member: str, lib: str, root: Path) -> str | None:
+    if answer.get("load_error") is not None:
+        return f"{member} cannot be loaded: {answer['load_error'].replace(lib, member)}"
+    if not answer.get("failed"):
         return None
-    if r.returncode < 0:
-        return f"{member}: loading it killed the test process (signal {-r.returncode})"
-    if r.returncode == 3:  # the FMU refused; its words name files of the temporary copy: name them as in the FMU
-        return _refusal(json.loads(r.stdout.strip().splitlines()[-1].replace(f"{root}/", "")))
-    last = (r.stderr.strip().splitlines() or ["(no message)"])[-1].replace(str(lib), member)
-    return f"{member} cannot be loaded: {last}"
+    # the FMU refused; its words name files of the temporary copy: name them as in the FMU
+    return _refusal(json.loads(json.dumps(answer).replace(f"{root}/", "")))
 
 
 def _refusal(answer: dict) -> str:

@@ -111,6 +111,25 @@ def keep_loader_globals_alive(module_globals: dict) -> None:
     _LOADER_GLOBALS_REFS.append(module_globals)
 
 
+# Our C loader (fmus/loader/uavcosim_loader.c) calls get_real, set_real and do_step of an instance
+# directly, past pythonfmu's per-call overhead, once it knows the instance: each instance
+# constructed inside pythonfmu's wrapper is left here, in a module of this name in sys.modules
+# (shared by every FMU's copy of this file), under the constructing thread's id; the loader's
+# fmi2Instantiate takes it out right after pythonfmu returns. Nothing else reads it.
+LOADER_REGISTRY = "uavcosim_loader_registry"
+
+
+def register_with_loader(instance) -> None:
+    import sys
+    import threading
+    import types
+
+    registry = sys.modules.get(LOADER_REGISTRY)
+    if registry is None:
+        registry = sys.modules.setdefault(LOADER_REGISTRY, types.ModuleType(LOADER_REGISTRY))
+    registry.__dict__[threading.get_ident()] = instance
+
+
 def _compensate_wrapper_release(component) -> None:
     """Take the references pythonfmu 0.7.0's error path will wrongly release.
 
@@ -195,6 +214,8 @@ class UavComponent(Fmi2Slave):
         self._int_ranges: dict[str, tuple[int, int]] = {}  # Integer parameter -> (min, max)
         # pythonfmu's C++ wrapper passes its logger handle; plain Python instantiation does not.
         self._in_wrapper = "logger" in kwargs
+        if self._in_wrapper:
+            register_with_loader(self)
 
     # ------------------------------------------------------------------ declarations
     def parameter(self, name: str, start: float, unit: str, description: str, *, tunable: bool = False,

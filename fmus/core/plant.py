@@ -92,12 +92,60 @@ def substeps(step: float, max_substep: float) -> int:
 
 
 def integrate(state: tuple, t: float, step: float, max_substep: float, thrust: float, tau: tuple, Omega: float, P: PlantParams) -> tuple:
-    """Advance the state from t to t + step (s) with inputs held, by equal RK4 sub-steps <= max_substep."""
+    """Advance the state from t to t + step (s) with inputs held, by equal RK4 sub-steps <= max_substep.
+
+    Bit for bit :func:`rk4_step` repeated (tests/core/test_plant.py checks it), only faster: what
+    the inputs and parameters fix for the step is computed once (:func:`_held_derivative`), and
+    the disturbance's sine once per distinct stage time (RK4's second and third stages share one)."""
     n = substeps(step, max_substep)
     h = step / n
+    f = _held_derivative(thrust, tau, Omega, P)
+    freq, delta = P.disturbance_frequency, P.delta
     for i in range(n):
-        state = rk4_step(state, t + i * h, h, thrust, tau, Omega, P)
+        ti = t + i * h
+        hh = 0.5 * h
+        k1 = f(state, sin(freq * ti) * delta)
+        hs = sin(freq * (ti + hh)) * delta
+        k2 = f([s + hh * k for s, k in zip(state, k1)], hs)
+        k3 = f([s + hh * k for s, k in zip(state, k2)], hs)
+        k4 = f([s + h * k for s, k in zip(state, k3)], sin(freq * (ti + h)) * delta)
+        h6 = h / 6.0
+        state = tuple([s + h6 * (a + 2.0 * (b + c) + d) for s, a, b, c, d in zip(state, k1, k2, k3, k4)])
     return state
+
+
+def _held_derivative(thrust: float, tau: tuple, Omega: float, P: PlantParams):
+    """:func:`state_derivative` for inputs held over a step, as ``f(state, hs)`` where ``hs`` is
+    sin(disturbance_frequency t) delta: the same operations on the same operands, in the same
+    order, with the step's constants (u/m, k_t/m, I_R Omega, the inertia differences) computed
+    once."""
+    a = thrust / P.m
+    kt = P.k_t / P.m
+    g = P.g
+    Ix, Iy, Iz = P.Ix, P.Iy, P.Iz
+    Iyz, Izx, Ixy = Iy - Iz, Iz - Ix, Ix - Iy
+    hw0, hw1, hw2 = P.disturbance_weights[0], P.disturbance_weights[1], P.disturbance_weights[2]
+    IR_Omega = P.I_R * Omega
+    kr = P.k_r
+    tau0, tau1, tau2 = tau[0], tau[1], tau[2]
+
+    def f(state, hs: float) -> tuple:
+        _, _, _, vx, vy, vz, phi, theta, psi, p, q, r = state
+        sf, cf = sin(phi), cos(phi)
+        st = sin(theta)
+        ct = check_not_singular(theta)
+        sp, cp = sin(psi), cos(psi)
+        w = (sf * q + cf * r) / ct
+        return (vx, vy, vz,
+                a * (cf * st * cp + sf * sp) - kt * vx,
+                a * (cf * st * sp - sf * cp) - kt * vy,
+                a * cf * ct - g - kt * vz,
+                p + st * w, cf * q - sf * r, w,
+                (Iyz * q * r - IR_Omega * q - kr * p + tau0) / Ix + hw0 * hs,
+                (Izx * p * r + IR_Omega * p - kr * q + tau1) / Iy + hw1 * hs,
+                (Ixy * p * q - kr * r + tau2) / Iz + hw2 * hs)
+
+    return f
 
 
 def specific_force(state: tuple, thrust: float, P: PlantParams) -> tuple:

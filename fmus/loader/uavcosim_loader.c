@@ -34,6 +34,29 @@
  * host environment, '%' escaped, so every instance's messages reach its own importer callback.
  * When it loaded libpython itself, the first instance with logging on is told which (fmi2OK).
  *
+ * Fast path (fmi2GetReal, fmi2SetReal, fmi2DoStep): pythonfmu's library spends about 1.5 us a call
+ * around the Python method (format strings parsed per value and per call, the method looked up
+ * by name, three strings built to empty the log queue). Our components' base class
+ * (fmus/components/base.py, register_with_loader) hands each instance it constructs inside
+ * pythonfmu's wrapper to this loader through the module LOADER_REGISTRY, keyed by the thread
+ * that constructs it; fmi2Instantiate takes it from there and keeps the instance's bound methods
+ * get_real, set_real, do_step and its log queue. Those three calls then go to the same Python
+ * methods directly, with the same arguments (lists of ints and floats; two floats) and the same
+ * handling of the result; everything else, and every case that is not plain success, goes
+ * through pythonfmu as before:
+ *   - messages the call queued: relayed by pythonfmu itself right after (an fmi2GetReal of no
+ *     variables, which runs get_real([]) and empties the queue through pythonfmu's logger, its
+ *     debug-logging and category filter included), so they reach the host as before;
+ *   - get_real/set_real raising (a bad value reference): the queue is emptied of what the first
+ *     attempt said and the call is made again through pythonfmu, which reports it its way (both
+ *     methods only read or assign the same values again);
+ *   - do_step returning False: fmi2Discard, with fmi2LastSuccessfulTime and fmi2Terminated as
+ *     pythonfmu would set them (its fmi2DoStep); this loader answers those two status inquiries
+ *     for an instance with a fast path and keeps them for both paths. do_step raising (base.py
+ *     catches everything, so only e.g. memory exhaustion): fmi2Fatal with a message.
+ * fmi2Reset takes the new Python instance pythonfmu constructs. UAVCOSIM_LOADER_FAST=0 in the
+ * environment turns the fast path off (everything through pythonfmu, for comparison).
+ *
  * Build: cc -shared -fPIC -O2 -I<FMI 2.0 headers> [-DUAVCOSIM_RECORDED_LIBPYTHON='"path"']
  *        [-DUAVCOSIM_RECORDED_PYTHONHOME='"prefix"']
  *        uavcosim_loader.c -o <modelIdentifier>.so -ldl -lpthread
@@ -41,6 +64,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -82,10 +106,17 @@ static char g_problem[4096] = ""; /* why loading failed (kept: every later insta
 static char g_origin[2 * PATH_MAX + 1400] = "";  /* which libpython this loader loaded (empty in a Python host) */
 static int g_origin_told = 0;     /* logged once per process, to the first instance with logging on */
 
+typedef void PyObj; /* a CPython object (this file does not include Python.h) */
+
 typedef struct {
     fmi2Component inner;                     /* pythonfmu's instance */
     fmi2CallbackFunctions host;              /* the importer's callbacks */
     fmi2CallbackFunctions relay;             /* given to pythonfmu: our logger, env = this record */
+    char name[256];                          /* the instance name, for our own messages */
+    PyObj *get_real, *set_real, *do_step;    /* the Python instance's bound methods; NULL: no fast path */
+    PyObj *queue;                            /* its log queue (a list) */
+    double last_successful_time;             /* fmi2LastSuccessfulTime, as pythonfmu's fmi2DoStep sets it */
+    int wants_to_terminate;                  /* fmi2Terminated, likewise */
 } Instance;
 
 #define INNER(c) (((Instance *)(c))->inner)
@@ -311,6 +342,180 @@ static void relay_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Stat
         self->host.logger(self->host.componentEnvironment, name, status, category, escaped);
 }
 
+
+/* ------------------------------------------------------------------ the fast path's CPython API */
+#define LOADER_REGISTRY "uavcosim_loader_registry" /* base.py's name for it (register_with_loader) */
+#define PY_FUNCTIONS(X)                                                                                       \
+    X(int, PyGILState_Ensure, (void)) X(void, PyGILState_Release, (int))                                   \
+    X(PyObj *, PyList_New, (long)) X(int, PyList_SetItem, (PyObj *, long, PyObj *))                        \
+    X(PyObj *, PyList_GetItem, (PyObj *, long)) X(long, PyList_Size, (PyObj *))                            \
+    X(int, PyList_SetSlice, (PyObj *, long, long, PyObj *))                                                  \
+    X(PyObj *, PyLong_FromUnsignedLong, (unsigned long)) X(PyObj *, PyFloat_FromDouble, (double))          \
+    X(double, PyFloat_AsDouble, (PyObj *)) X(PyObj *, PyObject_CallFunctionObjArgs, (PyObj *, ...))        \
+    X(PyObj *, PyObject_GetAttrString, (PyObj *, const char *)) X(int, PyObject_IsTrue, (PyObj *))        \
+    X(PyObj *, PyErr_Occurred, (void)) X(void, PyErr_Clear, (void)) X(void, Py_IncRef, (PyObj *))          \
+    X(void, Py_DecRef, (PyObj *)) X(PyObj *, PyImport_AddModule, (const char *))                           \
+    X(PyObj *, PyModule_GetDict, (PyObj *)) X(PyObj *, PyDict_GetItem, (PyObj *, PyObj *))                 \
+    X(int, PyDict_DelItem, (PyObj *, PyObj *)) X(unsigned long, PyThread_get_thread_ident, (void))
+
+static struct {
+#define PYFIELD(ret, name, args) ret(*name) args;
+    PY_FUNCTIONS(PYFIELD)
+#undef PYFIELD
+} P;
+static int g_fast = -1; /* -1 not decided yet, 0 off, 1 on */
+
+/* Resolve the CPython functions (the process has an interpreter by now); 1 if the fast path is on. */
+static int fast_path_available(void) {
+    pthread_mutex_lock(&g_lock);
+    if (g_fast < 0) {
+        const char *env = getenv("UAVCOSIM_LOADER_FAST");
+        g_fast = !(env != NULL && strcmp(env, "0") == 0);
+#define PYRESOLVE(ret, name, args)                                                                 \
+        if (g_fast && (*(void **)&P.name = dlsym(RTLD_DEFAULT, #name)) == NULL) g_fast = 0;
+        PY_FUNCTIONS(PYRESOLVE)
+#undef PYRESOLVE
+    }
+    int on = g_fast;
+    pthread_mutex_unlock(&g_lock);
+    return on;
+}
+
+/* Take the Python instance base.py registered for this thread while pythonfmu constructed it
+ * (removing the entry either way); keep its bound methods. Under the GIL. */
+static void drop_methods(Instance *self);
+static void take_registered(Instance *self) {
+    PyObj *module = P.PyImport_AddModule(LOADER_REGISTRY); /* borrowed; created empty if missing */
+    PyObj *dict = module != NULL ? P.PyModule_GetDict(module) : NULL;
+    PyObj *key = dict != NULL ? P.PyLong_FromUnsignedLong(P.PyThread_get_thread_ident()) : NULL;
+    PyObj *py = key != NULL ? P.PyDict_GetItem(dict, key) : NULL; /* borrowed */
+    if (py != NULL) {
+        P.Py_IncRef(py);
+        P.PyDict_DelItem(dict, key);
+        self->get_real = P.PyObject_GetAttrString(py, "get_real");
+        self->set_real = P.PyObject_GetAttrString(py, "set_real");
+        self->do_step = P.PyObject_GetAttrString(py, "do_step");
+        self->queue = P.PyObject_GetAttrString(py, "log_queue");
+        if (self->get_real == NULL || self->set_real == NULL || self->do_step == NULL || self->queue == NULL) {
+            P.PyErr_Clear();
+            drop_methods(self);
+        }
+        P.Py_DecRef(py);
+    }
+    if (key != NULL) P.Py_DecRef(key);
+    if (P.PyErr_Occurred() != NULL) P.PyErr_Clear();
+}
+
+/* Release the kept methods (under the GIL). */
+static void drop_methods(Instance *self) {
+    PyObj **kept[] = {&self->get_real, &self->set_real, &self->do_step, &self->queue};
+    for (size_t i = 0; i < sizeof kept / sizeof kept[0]; i++) {
+        if (*kept[i] != NULL) P.Py_DecRef(*kept[i]);
+        *kept[i] = NULL;
+    }
+}
+
+static void take_python_instance(Instance *self) {
+    if (!fast_path_available()) return;
+    int gil = P.PyGILState_Ensure();
+    drop_methods(self);
+    take_registered(self);
+    P.PyGILState_Release(gil);
+}
+
+/* The Python call queued messages (under the GIL): 1 if so. */
+static int messages_pending(Instance *self) { return P.PyList_Size(self->queue) > 0; }
+
+/* A fast call raised: forget it and what it queued (the call is made again through pythonfmu). */
+static void forget_attempt(Instance *self) {
+    P.PyErr_Clear();
+    P.PyList_SetSlice(self->queue, 0, P.PyList_Size(self->queue), NULL);
+}
+
+/* A list of the value references as Python ints, or NULL. */
+static PyObj *reference_list(const fmi2ValueReference vr[], size_t n) {
+    PyObj *list = P.PyList_New((long)n);
+    for (size_t i = 0; list != NULL && i < n; i++) {
+        PyObj *item = P.PyLong_FromUnsignedLong(vr[i]);
+        if (item == NULL || P.PyList_SetItem(list, (long)i, item) != 0) {
+            P.Py_DecRef(list);
+            list = NULL;
+        }
+    }
+    return list;
+}
+
+/* The messages a fast call queued, relayed through pythonfmu (see the header). */
+static void relay_pending(Instance *self) { W.GetReal(self->inner, NULL, 0, NULL); }
+
+static fmi2Status fast_get_real(Instance *self, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    int gil = P.PyGILState_Ensure();
+    PyObj *refs = reference_list(vr, n);
+    PyObj *values = refs != NULL ? P.PyObject_CallFunctionObjArgs(self->get_real, refs, NULL) : NULL;
+    if (refs != NULL) P.Py_DecRef(refs);
+    int ok = values != NULL && P.PyList_Size(values) == (long)n;
+    for (size_t i = 0; ok && i < n; i++) v[i] = P.PyFloat_AsDouble(P.PyList_GetItem(values, (long)i));
+    ok = ok && P.PyErr_Occurred() == NULL;
+    if (values != NULL) P.Py_DecRef(values);
+    if (!ok) forget_attempt(self);
+    int pending = ok && messages_pending(self);
+    P.PyGILState_Release(gil);
+    if (!ok) return W.GetReal(self->inner, vr, n, v);
+    if (pending) relay_pending(self);
+    return fmi2OK;
+}
+
+static fmi2Status fast_set_real(Instance *self, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    int gil = P.PyGILState_Ensure();
+    PyObj *refs = reference_list(vr, n);
+    PyObj *values = refs != NULL ? P.PyList_New((long)n) : NULL;
+    for (size_t i = 0; values != NULL && i < n; i++) {
+        PyObj *item = P.PyFloat_FromDouble(v[i]);
+        if (item == NULL || P.PyList_SetItem(values, (long)i, item) != 0) {
+            P.Py_DecRef(values);
+            values = NULL;
+        }
+    }
+    PyObj *result = values != NULL ? P.PyObject_CallFunctionObjArgs(self->set_real, refs, values, NULL) : NULL;
+    if (refs != NULL) P.Py_DecRef(refs);
+    if (values != NULL) P.Py_DecRef(values);
+    int ok = result != NULL;
+    if (ok) P.Py_DecRef(result);
+    else forget_attempt(self);
+    int pending = ok && messages_pending(self);
+    P.PyGILState_Release(gil);
+    if (!ok) return W.SetReal(self->inner, vr, n, v);
+    if (pending) relay_pending(self);
+    return fmi2OK;
+}
+
+static fmi2Status fast_do_step(Instance *self, fmi2Real t, fmi2Real h) {
+    int gil = P.PyGILState_Ensure();
+    PyObj *pt = P.PyFloat_FromDouble(t), *ph = P.PyFloat_FromDouble(h);
+    PyObj *result = pt != NULL && ph != NULL ? P.PyObject_CallFunctionObjArgs(self->do_step, pt, ph, NULL) : NULL;
+    if (pt != NULL) P.Py_DecRef(pt);
+    if (ph != NULL) P.Py_DecRef(ph);
+    int done = result != NULL ? P.PyObject_IsTrue(result) : -1;
+    if (result != NULL) P.Py_DecRef(result);
+    if (done < 0) forget_attempt(self);
+    int pending = done >= 0 && messages_pending(self);
+    P.PyGILState_Release(gil);
+    if (pending) relay_pending(self);
+    if (done < 0) {
+        if (self->host.logger != NULL)
+            self->host.logger(self->host.componentEnvironment, self->name, fmi2Fatal, "logStatusFatal",
+                              "fmi2DoStep: the component's do_step raised (out of memory?)");
+        return fmi2Fatal;
+    }
+    if (done) {
+        self->last_successful_time = t + h;
+        return fmi2OK;
+    }
+    self->last_successful_time = t; /* as pythonfmu's fmi2DoStep: the step's start */
+    self->wants_to_terminate = 1;
+    return fmi2Discard;
+}
+
 /* ------------------------------------------------------------------ FMI functions */
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -343,8 +548,16 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     self->relay = *functions;
     self->relay.logger = relay_logger;
     self->relay.componentEnvironment = self;
+    snprintf(self->name, sizeof self->name, "%s", instanceName ? instanceName : "");
+    self->last_successful_time = NAN; /* pythonfmu's initial value */
     self->inner = W.Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation, &self->relay, visible, loggingOn);
+    take_python_instance(self); /* also when it failed: the registry entry is removed */
     if (self->inner == NULL) {
+        if (self->get_real != NULL) {
+            int gil = P.PyGILState_Ensure();
+            drop_methods(self);
+            P.PyGILState_Release(gil);
+        }
         free(self);
         return NULL;
     }
@@ -353,8 +566,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c) {
     if (c == NULL) return;
-    W.FreeInstance(INNER(c));
-    free(c);
+    Instance *self = (Instance *)c;
+    if (self->get_real != NULL) {
+        int gil = P.PyGILState_Ensure();
+        drop_methods(self);
+        P.PyGILState_Release(gil);
+    }
+    W.FreeInstance(self->inner);
+    free(self);
 }
 
 /* Every other function: the same call on pythonfmu's instance. */
@@ -368,7 +587,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return W.EnterInitializationMode(INNER(c)); }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return W.ExitInitializationMode(INNER(c)); }
 fmi2Status fmi2Terminate(fmi2Component c) { return W.Terminate(INNER(c)); }
-fmi2Status fmi2Reset(fmi2Component c) { return W.Reset(INNER(c)); }
+fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *self = (Instance *)c;
+    int had_fast_path = self->get_real != NULL;
+    fmi2Status status = W.Reset(self->inner); /* pythonfmu constructs a new Python instance */
+    if (had_fast_path) take_python_instance(self);
+    return status;
+}
 
 #define GETSET(T, t)                                                                               \
     fmi2Status fmi2Get##T(fmi2Component c, const fmi2ValueReference vr[], size_t n, t v[]) {      \
@@ -377,7 +602,14 @@ fmi2Status fmi2Reset(fmi2Component c) { return W.Reset(INNER(c)); }
     fmi2Status fmi2Set##T(fmi2Component c, const fmi2ValueReference vr[], size_t n, const t v[]) { \
         return W.Set##T(INNER(c), vr, n, v);                                                       \
     }
-GETSET(Real, fmi2Real)
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    Instance *self = (Instance *)c;
+    return self->get_real != NULL ? fast_get_real(self, vr, n, v) : W.GetReal(self->inner, vr, n, v);
+}
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    Instance *self = (Instance *)c;
+    return self->get_real != NULL ? fast_set_real(self, vr, n, v) : W.SetReal(self->inner, vr, n, v);
+}
 GETSET(Integer, fmi2Integer)
 GETSET(Boolean, fmi2Boolean)
 GETSET(String, fmi2String)
@@ -408,18 +640,37 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return W.GetRealOutputDerivatives(INNER(c), vr, n, order, v);
 }
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    return W.DoStep(INNER(c), t, h, noSetFMUStatePriorToCurrentPoint);
+    Instance *self = (Instance *)c;
+    if (self->get_real != NULL) return fast_do_step(self, t, h);
+    fmi2Status status = W.DoStep(self->inner, t, h, noSetFMUStatePriorToCurrentPoint);
+    if (status == fmi2OK) self->last_successful_time = t + h;
+    if (status == fmi2Discard) {
+        self->last_successful_time = t;
+        self->wants_to_terminate = 1;
+    }
+    return status;
 }
 fmi2Status fmi2CancelStep(fmi2Component c) { return W.CancelStep(INNER(c)); }
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) { return W.GetStatus(INNER(c), k, v); }
+/* With a fast path, fmi2DoStep bypasses pythonfmu's record of the last step: answered here. */
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    return W.GetRealStatus(INNER(c), k, v);
+    Instance *self = (Instance *)c;
+    if (self->get_real != NULL && k == fmi2LastSuccessfulTime) {
+        *v = self->last_successful_time;
+        return fmi2OK;
+    }
+    return W.GetRealStatus(self->inner, k, v);
 }
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
     return W.GetIntegerStatus(INNER(c), k, v);
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
-    return W.GetBooleanStatus(INNER(c), k, v);
+    Instance *self = (Instance *)c;
+    if (self->get_real != NULL && k == fmi2Terminated) {
+        *v = self->wants_to_terminate ? fmi2True : fmi2False;
+        return fmi2OK;
+    }
+    return W.GetBooleanStatus(self->inner, k, v);
 }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     return W.GetStringStatus(INNER(c), k, v);

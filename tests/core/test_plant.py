@@ -132,3 +132,20 @@ def test_specific_force_drag_term_opposes_body_velocity():
     P = params(k_t=0.1, delta=0.0)
     state = (0.0,) * 3 + (2.0, 0.0, 0.0) + (0.0,) * 6  # level, moving along +x at 2 m/s, no thrust
     assert plant.specific_force(state, 0.0, P) == pytest.approx((-0.1 / P.m * 2.0, 0.0, 0.0), abs=1e-15)
+
+
+def test_integrate_is_rk4_step_repeated_bit_for_bit():
+    """integrate's hoisted constants (issue 23) change no bit of the result: the same operations."""
+    rng = random.Random(23)
+    for _ in range(200):
+        P = params(Ix=V["Ix"] * rng.uniform(0.8, 1.25), delta=rng.uniform(0, 0.3))
+        s = tuple(rng.uniform(-2, 2) for _ in range(6)) + tuple(rng.uniform(-1.2, 1.2) for _ in range(3)) \
+            + tuple(rng.uniform(-1, 1) for _ in range(3))
+        t, thrust, Omega = rng.uniform(0, 50), rng.uniform(0, 2), rng.uniform(-0.5, 0.5)
+        tau = tuple(rng.uniform(-1e-3, 1e-3) for _ in range(3))
+        step, sub = rng.choice([(0.005, 0.0025), (0.005, 0.001), (0.0001, 0.0025)])
+        n = plant.substeps(step, sub)
+        expected = s
+        for i in range(n):
+            expected = plant.rk4_step(expected, t + i * (step / n), step / n, thrust, tau, Omega, P)
+        assert plant.integrate(s, t, step, sub, thrust, tau, Omega, P) == expected

@@ -12,12 +12,20 @@ subprocess (our FMUs and libcosim must not share a process with anything else):
   recorded ("bare"), once stepping from Python and reading the 9 plant states and 3 torques after
   every step ("recorded", closer to what ours does); setup = load + instantiate, loop = stepping.
 
-Ratios are loop times relative to ours (> 1: slower than ours). Needs ``pip install .[external]``.
+Printed, medians over the repeats: the whole process (wall, and CPU = user + sys of the process
+and its children, which is what to compare on a loaded machine), setup and loop, and two ratios
+relative to ours (> 1: slower than ours): the whole process's and the loop's (issue 23's targets:
+ours >= 2x faster on the whole process, >= 3x on the loop). Ours runs once untimed first, with a
+cache folder of its own (UAVCOSIM_CACHE_DIR in the temporary folder), so the timed runs are
+repeat runs (validation's probe answered from its cache), as a user's second run is.
+Needs ``pip install .[external]`` (Ecos: Debian's libtbb12).
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -48,29 +56,45 @@ def main(argv=None) -> int:
         h, n = sc.step, sc.n_steps
         print(f"system   {Path(args.scenario).name}: {len(rep.components)} FMUs, {rep.connections} connections, "
               f"{n} steps of {h:g} s ({args.stop_time:g} s), repeat {args.repeat}")
-        rows: dict[str, list[tuple[float, float, float]]] = {}
+        rows: dict[str, list[tuple[float, float, float, float]]] = {}  # (process wall, process cpu, setup, loop)
+        ours_label = "ours (jacobi, records all outputs)"
+        env = dict(os.environ, UAVCOSIM_CACHE_DIR=str(Path(d) / "cache"))
+        out = Path(d) / "ours"
+        cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(ssp), "--coupling", "jacobi", "--out", str(out),
+               "--quiet", "--no-plots"] + (["--fmu-dir", args.fmu_dir] if args.fmu_dir else [])
+        subprocess.run(cmd, check=True, env=env)  # untimed: fills the probe cache, as a user's first run does
         for _ in range(args.repeat):
-            out = Path(d) / "ours"
-            cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(ssp), "--coupling", "jacobi", "--out", str(out),
-                   "--quiet", "--no-plots"] + (["--fmu-dir", args.fmu_dir] if args.fmu_dir else [])
-            t = time.perf_counter()
-            subprocess.run(cmd, check=True)
-            total = time.perf_counter() - t
+            (total, cpu), _ = timed(subprocess.run, cmd, check=True, env=env)
             m = json.loads((out / "metrics.json").read_text())
-            rows.setdefault("ours (jacobi, records all outputs)", []).append(
-                (total, m["wall_time_s"] - m["loop_time_s"], m["loop_time_s"]))
+            rows.setdefault(ours_label, []).append((total, cpu, m["wall_time_s"] - m["loop_time_s"], m["loop_time_s"]))
             for label, fn in (("libcosim", run_in_libcosim), ("ecos", run_in_ecos)):
                 for mode, record in (("bare", []), ("recorded", None)):
-                    t = time.perf_counter()
-                    r = fn(ssp, args.stop_time, h, record)
-                    rows.setdefault(f"{label} ({mode})", []).append((time.perf_counter() - t, r["setup_s"], r["loop_s"]))
-        ours_loop = statistics.median(x[2] for x in rows["ours (jacobi, records all outputs)"])
+                    (total, cpu), r = timed(fn, ssp, args.stop_time, h, record)
+                    rows.setdefault(f"{label} ({mode})", []).append((total, cpu, r["setup_s"], r["loop_s"]))
+        med = {label: [statistics.median(x[i] for x in xs) for i in range(4)] for label, xs in rows.items()}
+        ours = med[ours_label]
         width = max(map(len, rows))
-        print(f"{'run'.ljust(width)}  process s  setup s  loop s  us/step  loop / ours")
-        for label, xs in rows.items():
-            total, setup, loop = (statistics.median(x[i] for x in xs) for i in range(3))
-            print(f"{label.ljust(width)}  {total:9.3f}  {setup:7.3f}  {loop:6.3f}  {loop / n * 1e6:7.1f}  {loop / ours_loop:11.2f}")
+        print(f"load average {os.getloadavg()[0]:.2f} ({os.cpu_count()} CPUs)")
+        print(f"{'run'.ljust(width)}  process s  cpu s  setup s  loop s  us/step  process / ours  cpu / ours  loop / ours")
+        for label, (total, cpu, setup, loop) in med.items():
+            print(f"{label.ljust(width)}  {total:9.3f}  {cpu:5.2f}  {setup:7.3f}  {loop:6.3f}  {loop / n * 1e6:7.1f}  "
+                  f"{total / ours[0]:14.2f}  {cpu / ours[1]:10.2f}  {loop / ours[3]:11.2f}")
+        others = [v for k, v in med.items() if k != ours_label]
+        whole = min(min(v[0] / ours[0], v[1] / ours[1]) for v in others)
+        loop = min(v[3] / ours[3] for v in others)
+        print(f"ours is {whole:.2f}x faster on the whole process (wall or CPU, the least of both, target >= 2) and "
+              f"{loop:.2f}x on the loop (target >= 3) than the fastest of the others")
     return 0
+
+
+def timed(fn, *args, **kwargs):
+    """((wall s, CPU s of the children it waited for), fn(*args, **kwargs))."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    result = fn(*args, **kwargs)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)), result
 
 
 if __name__ == "__main__":

@@ -1,13 +1,16 @@
 """Run every scenario under scenarios/ with the orchestrator of a base commit and with this tree's,
 and compare the outputs: results.csv and fault_events.csv byte for byte, metrics.json key by key
-(wall-time figures excluded). Exit status 1 if anything differs.
+(wall-time figures and the command line excluded). Exit status 1 if anything differs.
 
-    python benchmarks/compare_outputs.py [--base REV] [--fine-stop-time T] [--fmu-dir DIR] [--only GLOB]
+    python benchmarks/compare_outputs.py [--base REV] [--base-fmus] [--fine-stop-time T] [--fmu-dir DIR] [--only GLOB]
 
 The base commit (default 915f4b5, the tree before issue 9) is checked out with ``git worktree``
 into a temporary directory and imported through PYTHONPATH (its ``orchestrator/`` as
 ``uavcosim``, its ``fmus/`` as ``uavcosim_fmus``), with this venv's Python; both runs use the
-same scenario files and the same built FMUs, so only the orchestrator differs. The
+same scenario files and the same built FMUs, so only the orchestrator differs; with
+``--base-fmus`` the base side runs the FMUs built from the base commit's own ``fmus/`` (into the
+temporary directory) and this side this tree's, for a change to the components, their loader or
+their base class (results must stay bit for bit the same). The
 ``*_fine*.toml`` scenarios (0.025 ms, about 80 s each) run to ``--fine-stop-time`` (default 2 s);
 the others in full. No plots. A scenario both sides refuse with the same message counts as equal.
 """
@@ -26,6 +29,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 WALL_KEYS = ("wall_time_s", "realtime_factor", "loop_time_s", "realtime_factor_loop")
+ASKED_KEYS = ("command",)  # how the run was asked: names each side's --out (and --fmu-dir), not a result
 NOT_SCENARIOS = ("report.toml",)  # the report's manifest
 
 
@@ -35,6 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fine-stop-time", type=float, default=2.0, help="stop time of the *_fine* scenarios (default %(default)s s)")
     ap.add_argument("--fmu-dir", default=str(ROOT / "build" / "fmus"), help="built FMUs, shared by both sides")
     ap.add_argument("--only", default="*", help="scenario files matching this glob (relative to scenarios/)")
+    ap.add_argument("--base-fmus", action="store_true", help="run the base side with the base commit's own FMUs (built here)")
     args = ap.parse_args(argv)
     scenarios = [p for p in sorted((ROOT / "scenarios").rglob("*.toml"))
                  if p.name not in NOT_SCENARIOS and fnmatch.fnmatch(str(p.relative_to(ROOT / "scenarios")), args.only)]
@@ -42,13 +47,16 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="uavcosim-compare-") as tmp:
         tmp = Path(tmp)
         base_path = _base_pythonpath(args.base, tmp)
+        base_fmus = args.fmu_dir
+        if args.base_fmus:
+            base_fmus = build_base_fmus(base_path, tmp)
         try:
             differences = 0
             for sc in scenarios:
                 extra = ["--stop-time", repr(args.fine_stop_time)] if "_fine" in sc.stem else []
                 rel = sc.relative_to(ROOT / "scenarios")
                 out_base, out_new = tmp / "base" / rel.with_suffix(""), tmp / "new" / rel.with_suffix("")
-                a = _run(sc, out_base, args.fmu_dir, extra, base_path)
+                a = _run(sc, out_base, base_fmus, extra, base_path)
                 b = _run(sc, out_new, args.fmu_dir, extra, None)
                 verdict = _compare(a, b, out_base, out_new)
                 differences += not verdict.startswith("same")
@@ -75,6 +83,14 @@ def _base_pythonpath(rev: str, tmp: Path) -> str:
     return str(pkgs)
 
 
+def build_base_fmus(base_path: str, tmp: Path) -> str:
+    """Build the base commit's component FMUs from its own ``fmus/`` into ``tmp/base-fmus``; that folder."""
+    out = str(tmp / "base-fmus")
+    subprocess.run([sys.executable, "-m", "uavcosim.cli", "build", "--out", out], check=True, capture_output=True,
+                   env={**os.environ, "PYTHONPATH": base_path}, cwd=tmp / "tree")
+    return out
+
+
 def _run(scenario: Path, out: Path, fmu_dir: str, extra: list[str], pythonpath: str | None) -> dict:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)
@@ -92,11 +108,12 @@ def _digest(path: Path) -> str | None:
 
 
 def _metrics(out: Path) -> dict | None:
+    """metrics.json without the wall-time keys and the command line."""
     path = out / "metrics.json"
     if not path.is_file():
         return None
     doc = json.loads(path.read_text())
-    for k in WALL_KEYS:
+    for k in WALL_KEYS + ASKED_KEYS:
         doc.pop(k, None)
     return doc
 

@@ -4,7 +4,7 @@ that a repeat run of unchanged FMUs starts no probe process at all.
 An entry says "this probe passed" for one key: the SHA-256 of the FMU's content (every byte of
 the archive, or every file of an unpacked FMU folder), the probe (which library, instantiated or
 not, with which guid, start values and start time) and what the probe's outcome depends on
-besides the FMU (the interpreter, its version and prefix, and the environment variables that
+besides the FMU (the interpreter (its real file), its version and prefix, and the environment variables that
 choose a libpython or a Python home). An edited or rebuilt FMU has other content, hence another
 key: it is probed again (the sealing-by-content guarantee of the probe stays). A refusal is
 never cached: the next run probes again (what was missing may have been installed since).
@@ -46,7 +46,7 @@ def content_digest(fmu: Path) -> str:
 def key(fmu: Path, member: str, instantiate: dict | None) -> str:
     """The cache key of one probe (hex)."""
     material = {"format": FORMAT, "fmu": _digest_of_file(fmu), "member": member, "instantiate": instantiate,
-                "python": [sys.executable, sys.version, sys.prefix],
+                "python": [os.path.realpath(sys.executable), sys.version, sys.prefix],  # python and python3 alike
                 "environment": {k: os.environ.get(k) for k in ENVIRONMENT}}
     return hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()
 

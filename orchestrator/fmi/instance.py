@@ -28,8 +28,9 @@ _EXTRACTED: dict[tuple, Path] = {}
 _EXTRACT_ROOT: list[Path] = []
 
 
-def extracted(path: Path) -> Path:
-    """The folder where ``path`` is extracted (once per process, per file version)."""
+def extracted(path: Path, ours: bool = False) -> Path:
+    """The folder where ``path`` is extracted (once per process, per file version). ``ours`` (an
+    FMU ``uavcosim build`` wrote): once per content, in the user cache, kept (fmi/unpacked.py)."""
     from fmpy import extract
 
     path = Path(path).resolve()
@@ -40,6 +41,13 @@ def extracted(path: Path) -> Path:
     d = _EXTRACTED.get(key)
     if d is not None and d.is_dir():
         return d
+    if ours:
+        from .unpacked import unpacked
+
+        d = unpacked(path)
+        if d is not None:
+            _EXTRACTED[key] = d
+            return d
     if not _EXTRACT_ROOT:
         import atexit
         import tempfile
@@ -51,6 +59,12 @@ def extracted(path: Path) -> Path:
     extract(str(path), unzipdir=str(d))
     _EXTRACTED[key] = d
     return d
+
+
+def _built_by_us(md) -> bool:
+    from ..system import OUR_BUILD_TOOL
+
+    return OUR_BUILD_TOOL in (getattr(md, "generationTool", None) or "")
 
 
 def remove_extracted() -> None:
@@ -108,7 +122,7 @@ class Instance:
         self.unzip_dir = None
         self.fmu = None
         try:
-            self.unzip_dir = extracted(cm.path)
+            self.unzip_dir = extracted(cm.path, ours=_built_by_us(cm.md))
             self.fmu = FMU2Slave(
                 guid=cm.md.guid,
                 unzipDirectory=str(self.unzip_dir),

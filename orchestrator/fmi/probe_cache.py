@@ -45,13 +45,13 @@ def content_digest(fmu: Path) -> str:
 
 def key(fmu: Path, member: str, instantiate: dict | None) -> str:
     """The cache key of one probe (hex)."""
-    material = {"format": FORMAT, "fmu": _digest_of_file(fmu), "member": member, "instantiate": instantiate,
+    material = {"format": FORMAT, "fmu": digest_of_file(fmu), "member": member, "instantiate": instantiate,
                 "python": [os.path.realpath(sys.executable), sys.version, sys.prefix],  # python and python3 alike
                 "environment": {k: os.environ.get(k) for k in ENVIRONMENT}}
     return hashlib.sha256(json.dumps(material, sort_keys=True).encode()).hexdigest()
 
 
-def _digest_of_file(fmu: Path) -> str:
+def digest_of_file(fmu: Path) -> str:
     """content_digest, computed once per process for an archive of unchanged size and modification
     time (a folder is hashed each time: a file inside may change without the folder's time)."""
     if fmu.is_dir():

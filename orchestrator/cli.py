@@ -22,12 +22,17 @@ SUBCOMMANDS = {
 }
 
 
-def make_parser() -> argparse.ArgumentParser:
+def make_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; with ``only`` (a subcommand's name), only that subcommand's module
+    is imported and given its arguments (the others are listed, by name and help): a command does
+    not pay for the imports of the others (the report's, the campaign's), issue 23."""
     parser = argparse.ArgumentParser(prog="uavcosim", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module_name, help_text) in SUBCOMMANDS.items():
-        module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=help_text, description=help_text)
+        if only in SUBCOMMANDS and name != only:
+            continue
+        module = importlib.import_module(module_name)
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -41,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     command = next((a for a in given if not a.startswith("-")), "")  # for a message before parsing ends
     with handled():  # SIGINT/SIGTERM/SIGHUP: a message and 128 + N, never a traceback (interrupts.py)
         try:
-            args = make_parser().parse_args(argv)
+            args = make_parser(only=command).parse_args(argv)
             args.argv = list(given)  # the exact command line, for what a command records (metrics.json)
             command = args.command
             return int(args._module.run(args) or 0)

@@ -74,12 +74,34 @@ def ensure_built(names, out_dir: Path, report: Callable[[str], None] | None = No
     ours = {name: build.COMPONENTS[name] for name in names if name in build.COMPONENTS}
     if not ours:
         return
+    # `uavcosim run` asks twice (its validation, then the run): the second time, FMUs found up to
+    # date moments before in this process, and not touched since, are not checked again (the
+    # check parses every bundled source, ~0.1 s per component)
+    seen = (tuple(sorted(ours)), str(Path(out_dir).resolve()), _stamps(ours, Path(out_dir)))
+    if seen in _UP_TO_DATE:
+        return
 
     def on_result(result) -> None:
         if result.status == "built" and report is not None:
             report(f"built {result.identifier} -> {result.path} ({result.seconds:.2f} s)")
 
     _build(build, ours, Path(out_dir), force=False, report=on_result, failure="building the scenario's components failed")
+    _UP_TO_DATE.add((seen[0], seen[1], _stamps(ours, Path(out_dir))))
+
+
+_UP_TO_DATE: set = set()  # what ensure_built found (or made) up to date in this process
+
+
+def _stamps(ours: dict, out_dir: Path) -> tuple:
+    """(size, modification time) of each component's FMU file in ``out_dir`` (None if missing)."""
+    stamps = []
+    for name in sorted(ours):
+        try:
+            st = (out_dir / f"{name}.fmu").stat()
+            stamps.append((st.st_size, st.st_mtime_ns))
+        except OSError:
+            stamps.append(None)
+    return tuple(stamps)
 
 
 def cli_builder(names, out_dir: Path) -> None:

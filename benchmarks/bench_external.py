@@ -46,6 +46,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fmu-dir", default=None)
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args(argv)
+    if os.environ.pop("PYTHONDONTWRITEBYTECODE", None):  # no user has it: every run would compile all it imports
+        print("PYTHONDONTWRITEBYTECODE was set: unset for the measured runs (as a user's environment has it)")
 
     from uavcosim.api import export_ssp, load_scenario
 

@@ -116,6 +116,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=2000)
     ap.add_argument("--limit", type=float, default=1.10)
     args = ap.parse_args(argv)
+    if os.environ.pop("PYTHONDONTWRITEBYTECODE", None):  # no user has it: every run would compile all it imports
+        print("PYTHONDONTWRITEBYTECODE was set: unset for the measured runs (as a user's environment has it)")
     new_dir = ROOT / "build" / "fmus"
     subprocess.run([sys.executable, "-m", "uavcosim.cli", "build", "--out", str(new_dir)], check=True, capture_output=True)
     with tempfile.TemporaryDirectory(prefix="uavcosim-bench-regression-") as tmp:

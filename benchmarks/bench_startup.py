@@ -14,8 +14,9 @@ Printed, medians over N: the process's wall time, metrics.json's ``loop_time_s``
 (user + sys of it and its children: the probes, the results writer), which is what to compare on
 a loaded machine. ``cpu start`` is the CPU of the same command stopped after one macro step:
 start-up and shut-down without the loop, so ``cpu whole / (cpu whole - cpu start)`` is the ratio
-measured in CPU time. With ``--base REV`` the same runs of that commit's orchestrator (imported as
-in compare_outputs.py, same FMUs) are interleaved with ours, and the last column is ours / base.
+measured in CPU time. With ``--base REV`` the same runs of that commit (its orchestrator imported
+as in compare_outputs.py, its FMUs built from its own fmus/) follow ours, and the last column is
+ours / base in CPU time. PYTHONDONTWRITEBYTECODE is unset for the runs (no user has it).
 """
 from __future__ import annotations
 
@@ -78,6 +79,8 @@ def main(argv=None) -> int:
     ap.add_argument("--base", default=None, help="also time this commit's orchestrator (same FMUs) and print ours / base")
     ap.add_argument("--fmu-dir", default=None)
     args = ap.parse_args(argv)
+    if os.environ.pop("PYTHONDONTWRITEBYTECODE", None):  # no user has it: every run would compile all it imports
+        print("PYTHONDONTWRITEBYTECODE was set: unset for the measured runs (as a user's environment has it)")
     scenarios = args.scenario or list(SCENARIOS)
     print(f"load average at start {os.getloadavg()[0]:.2f} ({os.cpu_count()} CPUs); medians of {args.repeat} runs", flush=True)
     with tempfile.TemporaryDirectory(prefix="uavcosim-bench-startup-") as tmp:
@@ -85,9 +88,10 @@ def main(argv=None) -> int:
         base_path = None
         if args.base:
             sys.path.insert(0, str(ROOT / "benchmarks"))
-            from compare_outputs import _base_pythonpath
+            from compare_outputs import _base_pythonpath, build_base_fmus
 
             base_path = _base_pythonpath(args.base, tmp)
+            base_fmus = build_base_fmus(base_path, tmp)
         try:
             print(f"{'scenario':<36} {'kind':<7} {'wall s':>7} {'loop s':>7} {'wall/loop':>9} {'cpu s':>7} "
                   f"{'cpu start':>9} {'cpu ratio':>9}" + ("   cpu ours/base" if base_path else ""))
@@ -95,7 +99,7 @@ def main(argv=None) -> int:
                 step = _step_of(sc)
                 for kind in ("repeat", "first"):
                     ours = measure(sc, kind, args.repeat, tmp, args.fmu_dir, None, step)
-                    base = measure(sc, kind, args.repeat, tmp, args.fmu_dir, base_path, step) if base_path else None
+                    base = measure(sc, kind, args.repeat, tmp, base_fmus, base_path, step) if base_path else None
                     loop_cpu = ours["cpu"] - ours["cpu_start"]
                     line = (f"{sc:<36} {kind:<7} {ours['wall']:7.2f} {ours['loop']:7.2f} {ours['wall'] / ours['loop']:8.2f}x "
                             f"{ours['cpu']:7.2f} {ours['cpu_start']:9.2f} {ours['cpu'] / loop_cpu:8.2f}x")

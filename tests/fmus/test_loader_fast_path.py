@@ -13,6 +13,7 @@ import textwrap
 
 import pytest
 
+
 def _run(fmu, plan: str, fast: bool) -> dict:
     env = dict(os.environ, UAVCOSIM_LOADER_FAST="1" if fast else "0")
     proc = subprocess.run([sys.executable, "-c", DRIVER, str(fmu), plan], capture_output=True, text=True, env=env,

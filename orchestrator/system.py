@@ -303,16 +303,21 @@ def _check_initialisation(sc: Scenario, comps: dict[str, ComponentModel], proble
     whereas a third party's may depend on its connected inputs, which only the run sets. The
     components are probed together in one process (one per FMU only if it dies), and a probe that
     passed before with the same FMU content and start values is not run again (fmi/probe_cache.py)."""
-    ours = [n for n, cm in comps.items() if not is_fmi3(cm.md) and OUR_BUILD_TOOL in (cm.md.generationTool or "")]
+    ours = [n for n, cm in comps.items() if not is_fmi3(cm.md) and built_by_us(cm.md)]
     requests = []
     for name in ours:
         cm, spec = comps[name], sc.components[name]
         start = tuple((cm.lookup(var).type, cm.lookup(var).vr, value) for var, value in spec.start_values().items())
-        requests.append((cm.path, cm.md.coSimulation.modelIdentifier, cm.md.guid, start, sc.start_time))
+        requests.append((cm.path, cm.md.coSimulation.modelIdentifier, cm.md.guid, start, sc.start_time, True))
     for name, why in zip(ours, initialisation_problems(requests)):
         if why is not None:
             problems.append(Problem("error", f"{sc.where('components', name)}: {comps[name].path.name} refuses the "
                                     f"scenario's start values at initialisation: {why}"))
+
+
+def built_by_us(md) -> bool:
+    """Written by `uavcosim build` (its generationTool says so)."""
+    return OUR_BUILD_TOOL in (md.generationTool or "")
 
 
 def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str, ComponentModel]:
@@ -329,7 +334,7 @@ def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str
             read[name] = (path, msg)
     described = [n for n, (_, md) in read.items() if not isinstance(md, str)]
     whys = dict(zip(described, binary_problems([(read[n][0], read[n][1].coSimulation.modelIdentifier, is_fmi3(read[n][1]),
-                                                 read[n][1].guid) for n in described])))  # one probe process for all
+                                                 read[n][1].guid, built_by_us(read[n][1])) for n in described])))  # one probe process for all
     for name, spec in sc.components.items():
         path, md = read[name]
         where = lambda *k, _n=name: sc.where("components", _n, *k)  # noqa: E731

@@ -59,11 +59,12 @@ def binary_problem(path: Path, model_identifier: str, fmi3: bool = False, guid: 
 
 
 def binary_problems(requests: list[tuple]) -> list[str | None]:
-    """:func:`binary_problem` for each ``(path, model_identifier, fmi3, guid)``, the probes of all
-    of them in as few throw-away processes as possible (:func:`_probe_all`)."""
+    """:func:`binary_problem` for each ``(path, model_identifier, fmi3, guid[, ours])``, the probes
+    of all of them in as few throw-away processes as possible (:func:`_probe_all`); ``ours``: an FMU
+    ``uavcosim build`` wrote, instantiated from the folder the run will use (fmi/unpacked.py)."""
     answers: list = [None] * len(requests)
     jobs: dict[int, _Job] = {}
-    for i, (path, model_identifier, fmi3, guid) in enumerate(requests):
+    for i, (path, model_identifier, fmi3, guid, *ours) in enumerate(requests):
         path = Path(path)
         try:
             st = path.stat()
@@ -72,7 +73,7 @@ def binary_problems(requests: list[tuple]) -> list[str | None]:
         found = _binary_job(str(path.resolve()), st.st_size, st.st_mtime_ns, model_identifier, fmi3,
                             None if fmi3 else guid)
         if isinstance(found, _Job):
-            jobs[i] = found
+            jobs[i] = found._replace(ours=bool(ours and ours[0]))
         else:
             answers[i] = found
     for i, why in zip(jobs, _probe_all(list(jobs.values()))):
@@ -87,13 +88,13 @@ def initialisation_problem(path: Path, model_identifier: str, guid: str, start: 
 
 
 def initialisation_problems(requests: list[tuple]) -> list[str | None]:
-    """:func:`initialisation_problem` for each ``(path, model_identifier, guid, start, start_time)``,
+    """:func:`initialisation_problem` for each ``(path, model_identifier, guid, start, start_time[, ours])``,
     all probed in one throw-away process (one per FMU only if that process dies)."""
     jobs = []
-    for path, model_identifier, guid, start, start_time in requests:
+    for path, model_identifier, guid, start, start_time, *ours in requests:
         member = f"binaries/{platform_folder()}/{model_identifier}{library_suffix()}"
         jobs.append(_Job(Path(path).resolve(), member, {"guid": guid, "start": [list(s) for s in start],
-                                                        "start_time": float(start_time)}))
+                                                        "start_time": float(start_time)}, bool(ours and ours[0])))
     return _probe_all(jobs)
 
 
@@ -104,6 +105,7 @@ class _Job(NamedTuple):
     fmu: Path
     member: str
     instantiate: dict | None
+    ours: bool = False  # written by `uavcosim build`: instantiated from its unpacked folder (fmi/unpacked.py)
 
 
 @functools.lru_cache(maxsize=256)
@@ -168,8 +170,9 @@ def _run_probe(jobs: list[_Job]) -> dict[int, str | None]:
     with tempfile.TemporaryDirectory(prefix="uavcosim-bin-") as tmp:
         specs, roots = [], []
         for n, job in enumerate(jobs):
-            root = job.fmu if job.fmu.is_dir() else Path(tmp) / str(n)
-            if not job.fmu.is_dir():  # the library may need the other libraries beside it; instantiation the resources
+            root = job.fmu if job.fmu.is_dir() else _unpacked(job) if job.ours and instantiating else None
+            if root is None:
+                root = Path(tmp) / str(n)  # the library may need the other libraries beside it; instantiation the resources
                 folder = job.member.rsplit("/", 1)[0] + "/"
                 with zipfile.ZipFile(job.fmu) as z:
                     z.extractall(root, [m for m in z.namelist() if m.startswith(folder)
@@ -211,6 +214,14 @@ def _run_probe(jobs: list[_Job]) -> dict[int, str | None]:
             last = (err.strip().splitlines() or ["(no message)"])[-1].replace(specs[0]["library"], member)
             answers[0] = f"{member} cannot be loaded: {last}"
     return answers
+
+
+def _unpacked(job: _Job) -> Path | None:
+    """Our FMU's folder in the user cache, where the run will find it, its code compiled once for
+    the probes and the run alike; None: unpack into the probe's temporary folder."""
+    from .unpacked import unpacked
+
+    return unpacked(job.fmu)
 
 
 def _verdict(answer: dict, member: str, lib: str, root: Path) -> str | None:

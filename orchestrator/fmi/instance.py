@@ -61,12 +61,6 @@ def extracted(path: Path, ours: bool = False) -> Path:
     return d
 
 
-def _built_by_us(md) -> bool:
-    from ..system import OUR_BUILD_TOOL
-
-    return OUR_BUILD_TOOL in (getattr(md, "generationTool", None) or "")
-
-
 def remove_extracted() -> None:
     """Remove the extraction folders (at exit; or by the watchdog before it ends the process with
     os._exit, which runs no atexit handler)."""
@@ -122,7 +116,9 @@ class Instance:
         self.unzip_dir = None
         self.fmu = None
         try:
-            self.unzip_dir = extracted(cm.path, ours=_built_by_us(cm.md))
+            from ..system import built_by_us
+
+            self.unzip_dir = extracted(cm.path, ours=built_by_us(cm.md))
             self.fmu = FMU2Slave(
                 guid=cm.md.guid,
                 unzipDirectory=str(self.unzip_dir),

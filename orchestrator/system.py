@@ -317,7 +317,7 @@ def _check_initialisation(sc: Scenario, comps: dict[str, ComponentModel], proble
 
 def built_by_us(md) -> bool:
     """Written by `uavcosim build` (its generationTool says so)."""
-    return OUR_BUILD_TOOL in (md.generationTool or "")
+    return OUR_BUILD_TOOL in (getattr(md, "generationTool", None) or "")  # a worker's stand-in may have none
 
 
 def _read_components(sc: Scenario, fmu_dir, problems: list[Problem]) -> dict[str, ComponentModel]:

@@ -10,9 +10,9 @@ alternating, R rounds, medians:
 * every component FMU (the paper's and the flight's), both builds loaded in one process through
   fmpy's raw functions: set every input, doStep, get every output (bench_flight_fmus.py's loop),
   microseconds per step;
-* the flight (scenarios/flight/nas_nominal.toml, the eight FMUs and the master): a
-  ``uavcosim run`` process of each side, its CPU minus that of the same run stopped after one
-  step (start-up), per macro step.
+* the flight (scenarios/flight/nas_nominal.toml, the eight FMUs and the master): in a process of
+  each side, ``api.run_scenario`` of the 30 s flight, its CPU time minus that of a one-step run
+  in the same process (after a first one-step run: imports, unpacking), per macro step.
 
 Prints each ratio (this tree / base) and flags every one above ``--limit`` (default 1.10: more
 than 10 % slower); exit status 1 if any is flagged. A speed check, not a test: run it by hand or
@@ -35,7 +35,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_startup import run_once  # noqa: E402
 from compare_outputs import _base_pythonpath, build_base_fmus  # noqa: E402
 
 H = 0.005
@@ -96,16 +95,35 @@ def components(base_dir: Path, new_dir: Path, repeats: int, steps: int) -> list[
     return rows
 
 
+MACRO_STEP = """
+import sys, tempfile, time
+from uavcosim.api import load_scenario, run_scenario
+path, fmus = sys.argv[1], sys.argv[2]
+out = tempfile.mkdtemp()
+def cpu(stop):
+    sc = load_scenario(path, stop_time=stop)
+    c = time.process_time()
+    run_scenario(sc, out, fmu_dir=fmus, plots=False)
+    return time.process_time() - c
+cpu(0.005)  # imports, unpacking, the first instantiation: not the step
+print(cpu(30.0) - cpu(0.005))
+"""
+
+
 def macro_step(base_path: str, base_dir: Path, new_dir: Path, repeats: int, tmp: Path) -> tuple[float, float]:
-    """CPU us per macro step of the flight run, base and new."""
+    """CPU us per macro step of the flight run, base and new: in one process per side and round,
+    a 30 s run's CPU time minus a one-step run's (start-up and shut-down), over the steps."""
     per_step: list[list[float]] = [[], []]
     n = int(round(30.0 / H))
     for _ in range(repeats):
         for i, (pythonpath, fmus) in enumerate(((base_path, base_dir), (None, new_dir))):
-            cache = tmp / f"cache-{i}"
-            whole = run_once(FLIGHT, tmp / "out", cache, str(fmus), pythonpath)["cpu"]
-            start = run_once(FLIGHT, tmp / "out", cache, str(fmus), pythonpath, stop_time=H)["cpu"]
-            per_step[i].append((whole - start) / n * 1e6)
+            env = dict(os.environ, UAVCOSIM_CACHE_DIR=str(tmp / f"cache-{i}"))
+            env.pop("PYTHONPATH", None)
+            if pythonpath:
+                env["PYTHONPATH"] = pythonpath
+            proc = subprocess.run([sys.executable, "-c", MACRO_STEP, FLIGHT, str(fmus)], capture_output=True, text=True,
+                                  env=env, cwd=ROOT, check=True)
+            per_step[i].append(float(proc.stdout.strip().splitlines()[-1]) / n * 1e6)
     return statistics.median(per_step[0]), statistics.median(per_step[1])
 
 

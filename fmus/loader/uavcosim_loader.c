@@ -585,7 +585,30 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
     return W.SetupExperiment(INNER(c), tolDef, tol, start, stopDef, stop);
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return W.EnterInitializationMode(INNER(c)); }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return W.ExitInitializationMode(INNER(c)); }
+/* In Initialization Mode our component answers get_real through an instance attribute that
+ * computes its outputs first (base.py, _answer_in_initialisation); at exit that attribute is
+ * removed. The fast path holds a bound method: take the instance's own get_real again here, or it
+ * would keep calling the initialisation-mode one for the whole run. */
+static void refresh_get_real(Instance *self) {
+    int gil = P.PyGILState_Ensure();
+    PyObj *py = P.PyObject_GetAttrString(self->set_real, "__self__");
+    PyObj *fresh = py != NULL ? P.PyObject_GetAttrString(py, "get_real") : NULL;
+    if (fresh != NULL) {
+        P.Py_DecRef(self->get_real);
+        self->get_real = fresh;
+    } else {
+        P.PyErr_Clear();
+        drop_methods(self); /* cannot tell which getter is current: pythonfmu's path from here on */
+    }
+    if (py != NULL) P.Py_DecRef(py);
+    P.PyGILState_Release(gil);
+}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Instance *self = (Instance *)c;
+    fmi2Status status = W.ExitInitializationMode(self->inner);
+    if (self->get_real != NULL) refresh_get_real(self);
+    return status;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { return W.Terminate(INNER(c)); }
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *self = (Instance *)c;

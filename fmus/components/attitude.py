@@ -93,8 +93,10 @@ class AttitudeController(UavComponent):
         self.integer_parameter("estimate_projection", 0, "1: the estimates the law uses are kept in I_R >= 0, "
                                "0 <= k_r <= k_r_max, |delta| <= delta_max (NAS: the effective estimates); 0: the paper's law",
                                allowed=(0, 1))
-        self.parameter("k_r_max", K_R_MAX, "N.m.s", "Projection: the largest k_r estimate (twice Table 1's 0.02)")
-        self.parameter("delta_max", DELTA_MAX, "rad/s2", "Projection: the largest |delta| estimate (ten times the paper's 0.2)")
+        self.parameter("k_r_max", K_R_MAX, "N.m.s", "Projection: the largest k_r estimate (twice Table 1's 0.02)",
+                       bound=">=0")
+        self.parameter("delta_max", DELTA_MAX, "rad/s2", "Projection: the largest |delta| estimate (ten times the paper's 0.2)",
+                       bound=">=0")
         self.input("saturated", 0.0, "1", "Mixer's report (mixer.saturated) that this controller's torque of the previous "
                    "step was not delivered (>= 0.5); used by saturation_hold; default 0: never saturated")
         self._estimates = (0.0, 0.0, 0.0)

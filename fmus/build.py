@@ -284,7 +284,7 @@ def _run_jobs(jobs: list[dict], out_dir: Path) -> list[BuildResult]:
         request.write_text(json.dumps(jobs))
         env = dict(os.environ)
         env["PYTHONDONTWRITEBYTECODE"] = "1"  # keep __pycache__ out of the staged package
-        proc = subprocess.run([sys.executable, "-m", f"{PACKAGE}.build", "--_worker", str(request), str(answer)],
+        proc = subprocess.run([sys.executable, "-P", "-m", f"{PACKAGE}.build", "--_worker", str(request), str(answer)],
                               capture_output=True, text=True, env=env, cwd=tmp)
         if not answer.exists():
             raise BuildError(f"the build subprocess failed (exit code {proc.returncode}):\n"

@@ -21,7 +21,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 from .errors import InputError
-from .model import Scenario, is_bare_name, resolve_fmu_dir
+from .fmu_home import resolve_fmu_dir
+from .model import Scenario, is_bare_name
 from .problems import Problem, errors_of, raise_if_errors, suggest
 
 ComponentBuilder = Callable[[list[str], Path], None]
@@ -130,18 +131,20 @@ def validate(path_or_scenario: Path | str | Scenario, **kw) -> list[Problem]:
 
 def check_fmu_dir_option(fmu_dir) -> None:
     """A folder of built FMUs the user named (``--fmu-dir``, or ``UAVCOSIM_FMU_DIR``) must exist;
-    only the default, ``build/fmus``, is created (and filled by the builder) when missing, as a
-    first ``uavcosim run`` in a fresh checkout needs. Why: a named folder that does not exist is
-    far more often a typo or another machine's path than a wish to rebuild every component
-    into a new folder, which costs a minute and hides the mistake. InputError otherwise."""
-    from .model import DEFAULT_FMU_DIR
+    only the default (a checkout's ``build/fmus`` or the per-user cache: :mod:`uavcosim.fmu_home`)
+    is created (and filled by the builder) when missing, as a first ``uavcosim run`` needs. Why: a
+    named folder that does not exist is far more often a typo or another machine's path than a
+    wish to rebuild every component into a new folder, which costs a minute and hides the
+    mistake. InputError otherwise."""
+    from .fmu_home import default_fmu_dir
 
     d = resolve_fmu_dir(fmu_dir)
-    if d.exists() or d.resolve() == DEFAULT_FMU_DIR.resolve():  # the default, also when named
+    default = default_fmu_dir()
+    if d.exists() or d.resolve() == default.resolve():  # the default, also when named
         return
     named = f"--fmu-dir {fmu_dir}" if fmu_dir else f"UAVCOSIM_FMU_DIR={d}"
     raise InputError(f"{named}: no such folder; expected the folder of the built FMUs (`uavcosim build --out {d}` "
-                     f"makes one; without --fmu-dir or UAVCOSIM_FMU_DIR, {DEFAULT_FMU_DIR} is created as needed)")
+                     f"makes one; without --fmu-dir or UAVCOSIM_FMU_DIR, {default} is created as needed)")
 
 
 def ensure_components(sc: Scenario, fmu_dir, builder: ComponentBuilder | None) -> None:

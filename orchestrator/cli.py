@@ -11,7 +11,8 @@ import sys
 
 # name -> (module with `add_arguments(parser)` and `run(args) -> int`, one-line help)
 SUBCOMMANDS = {
-    "build": ("uavcosim.cmd_build", "build every component FMU from fmus/ (cached)"),
+    "init": ("uavcosim.cmd_init", "write the shipped scenarios (paper, flight test, examples, campaigns) into DIR/scenarios"),
+    "build": ("uavcosim.cmd_build", "build our component FMUs where run and validate find them (a no-op when up to date)"),
     "run": ("uavcosim.cmd_run", "run a scenario (.toml) and write results, metrics and plots"),
     "validate": ("uavcosim.cmd_validate", "check a scenario without instantiating any FMU"),
     "info": ("uavcosim.cmd_info", "print an FMU's interface"),
@@ -22,8 +23,36 @@ SUBCOMMANDS = {
 }
 
 
+# What `uavcosim --help` says to a user (the module docstring above is for this file's readers).
+DESCRIPTION = """\
+Co-simulate a quadrotor UAV with adaptive parameter estimation (CAS/NAS): FMI 2.0 co-simulation
+components, a master that runs them or any third-party FMI 2.0/3.0 CS FMU in their place, fault
+injection, campaigns on Dask, and the paper's reproduction report."""
+
+EPILOG = """\
+start here:
+  uavcosim init demo && cd demo                      # the shipped scenarios, into demo/scenarios/
+  uavcosim run scenarios/paper/nas_nominal.toml      # the main job: results/, plots, a metrics table
+
+The component FMUs are built on first use (a minute) into the per-user cache, or a checkout's
+build/fmus (--fmu-dir / UAVCOSIM_FMU_DIR choose another folder). `uavcosim COMMAND --help` gives
+a command's options; the README and docs/ (install.md, scenario-format.md) say the rest."""
+
+
+def package_version() -> str:
+    """The installed distribution's version (pyproject.toml's ``version``)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("uavcosim")
+    except PackageNotFoundError:  # pragma: no cover - imported from a tree that was never installed
+        return "unknown (not installed)"
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="uavcosim", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="uavcosim", description=DESCRIPTION, epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"uavcosim {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (module_name, help_text) in SUBCOMMANDS.items():
         module = importlib.import_module(module_name)

@@ -17,8 +17,9 @@ from .errors import UavcosimError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", metavar="DIR", default=str(Path("build") / "fmus"),
-                        help="where to write the FMUs (default: build/fmus relative to the current directory)")
+    parser.add_argument("--out", metavar="DIR",
+                        help="where to write the FMUs (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the "
+                             "per-user cache, ~/.cache/uavcosim/fmus/KEY on Linux: docs/install.md)")
     parser.add_argument("--force", action="store_true",
                         help="rebuild even FMUs whose sources have not changed")
     parser.add_argument("--no-thirdparty", action="store_true",
@@ -27,18 +28,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .fmu_home import resolve_fmu_dir
+
     try:
         from uavcosim_fmus import build
     except ImportError as exc:  # pragma: no cover - broken installation
         raise UavcosimError(f"cannot import the component package uavcosim_fmus: {exc}") from None
+    out = resolve_fmu_dir(args.out)  # where run and validate look for them
 
     def report(result) -> None:
         if result.status != "failed":
             print(f"{result.identifier:<20} {result.status:<10} {result.path}  {result.seconds:.2f} s", flush=True)
 
-    _build(build, build.COMPONENTS, Path(args.out), force=args.force, report=report, failure="build failed")
+    _build(build, build.COMPONENTS, out, force=args.force, report=report, failure="build failed")
     if not args.no_thirdparty:
-        build_thirdparty(Path(build.__file__).resolve().parents[1], Path(args.out) / "thirdparty", args.force)
+        build_thirdparty(Path(build.__file__).resolve().parents[1], out / "thirdparty", args.force)
     return 0
 
 

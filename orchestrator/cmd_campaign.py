@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="where the local cluster serves Dask's own dashboard (default 127.0.0.1:8787; 'none': no "
                         "dashboard); its address is printed as the runs start")
     p.add_argument("--resume", action="store_true", help="finish an interrupted campaign in DIR: run only the points that have no row")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are built and found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are built and found (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the per-user cache)")
     p.add_argument("--quiet", action="store_true", help="no progress line, no summary")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
 

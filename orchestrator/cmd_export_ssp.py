@@ -15,7 +15,7 @@ from .cmd_build import cli_builder
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario file (.toml)")
     p.add_argument("out", help="the SSP package to write (.ssp)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components (and FaultBlock) are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components (and FaultBlock) are found (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the per-user cache)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE", help="override a parameter/start value (repeatable)")
     p.add_argument("--step", type=float, metavar="H", help="macro step in s (overrides simulation.step)")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time in s (overrides simulation.stop_time)")

@@ -10,7 +10,7 @@ from . import api
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("fmu", help="an .fmu file, or a built component's bare name (looked up in --fmu-dir)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where bare names are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare names are found (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the per-user cache)")
     p.add_argument("--all", action="store_true", help="also list local and calculated variables")
 
 

@@ -33,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step", type=float, metavar="H", help="macro step in s (overrides simulation.step)")
     p.add_argument("--stop-time", type=float, metavar="T", help="stop time in s (overrides simulation.stop_time)")
     p.add_argument("--coupling", choices=COUPLINGS, help="coupling algorithm (overrides simulation.coupling)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the per-user cache)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary (errors still go to stderr)")
     p.add_argument("--profile", action="store_true", help="measure time inside FMI calls vs the master's own overhead")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")

@@ -18,7 +18,7 @@ EXIT_BAD_INPUT = 2  # as `run` (errors.InputError.exit_code)
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="+", help="scenario file(s) (.toml) or SSP package(s) (.ssp)")
-    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR or build/fmus)")
+    p.add_argument("--fmu-dir", metavar="DIR", help="where bare-named components are found (default: $UAVCOSIM_FMU_DIR, else a checkout's build/fmus, else the per-user cache)")
     p.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE", help="check with this override (repeatable)")
     p.add_argument("--step", type=float, metavar="H", help="check with this macro step")
     p.add_argument("--stop-time", type=float, metavar="T", help="check with this stop time")

@@ -6,7 +6,6 @@ by everything downstream. Nothing here reads files or touches an FMU.
 from __future__ import annotations
 
 import math
-import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +14,6 @@ from typing import Any
 from .problems import file_of, key_text
 
 DEFAULT_STEP = 0.005
-DEFAULT_FMU_DIR = Path("build") / "fmus"
 DEFAULT_DIVERGENCE_BOUND = 1e9
 MAX_STEPS = 10**9  # macro steps of one run: at tens of microseconds per step, beyond a day of wall time
 LARGE_OUTPUT_BYTES = 100e6  # results.csv larger than this: validate and run say how large it will be
@@ -98,8 +96,12 @@ class ComponentSpec:
         return values
 
     def resolve_fmu(self, fmu_dir: Path | str | None = None) -> Path:
+        """The FMU file: the scenario's path, or the bare name in the folder of built components
+        (:func:`uavcosim.fmu_home.resolve_fmu_dir`)."""
         if self.fmu_path is not None:
             return self.fmu_path
+        from .fmu_home import resolve_fmu_dir
+
         return Path(resolve_fmu_dir(fmu_dir)) / f"{self.builtin}.fmu"
 
 
@@ -272,16 +274,6 @@ class Scenario:
     def where(self, *key) -> str:
         """``file: key`` for messages about a key of the merged scenario."""
         return f"{file_of(self.provenance, tuple(key), self.path)}: {key_text(key)}"
-
-
-def resolve_fmu_dir(fmu_dir: Path | str | None = None) -> Path:
-    """``--fmu-dir`` if given, else env ``UAVCOSIM_FMU_DIR``, else ``build/fmus`` (relative to CWD)."""
-    if fmu_dir:
-        return Path(fmu_dir)
-    env = os.environ.get("UAVCOSIM_FMU_DIR")
-    if env:
-        return Path(env)
-    return DEFAULT_FMU_DIR
 
 
 def is_bare_name(fmu: str) -> bool:

@@ -18,9 +18,9 @@ from typing import Any
 from .errors import InputError
 from .fmi.binary import binary_problem, initialisation_problem
 from .fmi.model_description import capability_findings, is_fmi3, output_feedthrough, read_model_description, unit_of
+from .fmi.units import compare_units
 from .fmi.variable_types import FLOAT_TYPES, INTEGER_RANGES, NUMERIC_TYPES, connection_finding, declared_range
 from .fmi.variable_types import kind as type_kind
-from .fmi.units import compare_units
 from .model import ComponentSpec, Scenario, VarRef, is_multiple
 from .problems import Problem, errors_of, file_of, raise_if_errors, suggest
 

@@ -73,7 +73,7 @@ class Sandbox:
         # its end after a crash, and the file vanishes with the last process holding it.
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.log = tempfile.TemporaryFile(dir=self.log_dir)  # noqa: SIM115 - lives as long as the child
-        self.proc = subprocess.Popen([sys.executable, "-m", "uavcosim.campaign.sandbox"], stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, "-P", "-m", "uavcosim.campaign.sandbox"], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self.log, close_fds=True)
         self.runs = 0
 

@@ -75,7 +75,7 @@ class _Channel:
         MARKER.pack_into(self.marker, 0, -1)
         try:
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", "uavcosim.fmi.worker", str(child.fileno()), str(mfile.fileno())],
+                [sys.executable, "-P", "-m", "uavcosim.fmi.worker", str(child.fileno()), str(mfile.fileno())],
                 pass_fds=(child.fileno(), mfile.fileno()), stdin=subprocess.DEVNULL, start_new_session=True)
         finally:
             child.close()

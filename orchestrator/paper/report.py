@@ -100,7 +100,7 @@ def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manif
 
     def one(exp: Experiment) -> ExperimentRun:
         out = runs_dir / exp.name
-        cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
+        cmd = [sys.executable, "-P", "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
         if step is not None and manifest["settings"][exp.setting].get("step_option"):
             cmd += ["--step", repr(step)]
         t0 = time.perf_counter()

@@ -11,7 +11,8 @@ from xml.etree import ElementTree as ET
 
 from ..errors import InputError
 from ..fmi.model_description import read_model_description, unit_of
-from ..model import FAULT_TYPES, FaultSpec, Scenario, resolve_fmu_dir
+from ..fmu_home import resolve_fmu_dir
+from ..model import FAULT_TYPES, FaultSpec, Scenario
 from .common import (
     _ZIP_DATE,
     CONNECTOR_KINDS,

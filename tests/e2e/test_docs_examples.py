@@ -29,7 +29,7 @@ from _e2e import ROOT
 
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 PROGRAMS = ("uavcosim", "python", "python3", "pip", "pytest", "dask", "ssh", "mavproxy.py", "apt-get", "sudo")
-SUBCOMMANDS = ("build", "run", "validate", "info", "check", "export-ssp", "report", "campaign")
+SUBCOMMANDS = ("init", "build", "run", "validate", "info", "check", "export-ssp", "report", "campaign")
 EXAMPLE_CAMPAIGN = "scenarios/campaigns/example.toml"  # where docs/campaigns.md says to save its example
 
 # command as written -> (what runs instead, or None for nothing; why). Reviewed: keep it short.
@@ -41,8 +41,13 @@ REPLACED: dict[str, tuple[str | None, str]] = {
         ("uavcosim run scenarios/paper/nas_nominal.toml",
          "the tests run in the environment .ci/run sets up with the same venv and pip install; the main job runs "
          "as written (test_the_readme_main_job_prints_the_numbers_the_readme_gives compares its output)"),
-    "python3 -m venv .venv && . .venv/bin/activate && pip install -q -e '.[test,external]' && pytest -q":
-        (None, "the test suite itself: .ci/run runs exactly this command"),
+    "apt-get update -q && apt-get install -y -q python3-venv chromium libtbb12 valgrind && python3 -m venv .venv && . .venv/bin/activate && pip install -q -e '.[test,external]' && pip install -q --no-deps mavproxy pyserial && pytest -q":
+        (None, "the test suite itself: .ci/run runs exactly this command (tests/wheel/test_packaging.py checks the two agree)"),
+    "python -m pip install build && python -m build":
+        (None, "builds the sdist and the wheel: tests/wheel/smoke.sh (run by .ci/run) builds them, checks them with twine "
+               "and uses the wheel from an empty folder on each supported Python"),
+    "pip install dist/uavcosim-*.whl":
+        (None, "tests/wheel/smoke.sh installs the wheel it built into a fresh venv (the tests themselves run on the editable install)"),
     "apt-get install -y libtbb12":
         (None, "a system package: .ci/run installs it when missing (the external-engine tests need it)"),
     "pip install .[external]":

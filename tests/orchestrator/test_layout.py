@@ -63,3 +63,38 @@ def test_no_module_of_ours_shadows_a_standard_library_module():
                  if (f.suffix == ".py" or f.is_dir() and (f / "__init__.py").is_file())
                  and f.stem in sys.stdlib_module_names]
     assert shadowing == []
+
+
+def _is_sys_executable(node: ast.AST) -> bool:
+    return isinstance(node, ast.Attribute) and node.attr == "executable" and isinstance(node.value, ast.Name) and node.value.id == "sys"
+
+
+def _safe_flags(node: ast.AST, tree: ast.AST) -> bool:
+    """The argument after ``sys.executable``: ``-P`` or ``-I`` (or ``-IS``...), or ``*name`` where every
+    list (or if-else of lists) assigned to ``name`` in the module starts so."""
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, str) and node.value.startswith("-") and ("P" in node.value or "I" in node.value)
+    if isinstance(node, ast.Starred) and isinstance(node.value, ast.Name):
+        values = [n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                  and any(isinstance(t, ast.Name) and t.id == node.value.id for t in n.targets)]
+        lists = [b for v in values for b in ((v.body, v.orelse) if isinstance(v, ast.IfExp) else (v,))]
+        return bool(lists) and all(isinstance(x, ast.List) and x.elts and _safe_flags(x.elts[0], tree) for x in lists)
+    return False
+
+
+def test_no_python_process_of_ours_starts_with_its_folder_or_the_cwd_on_sys_path():
+    """Every ``[sys.executable, ...]`` command line in the package and the components passes -P or -I:
+    a script's folder (``python x.py``) or the cwd (``python -m``) first on sys.path lets a file there
+    named like a standard-library module replace it (the wheel's probe imported ``fmi/types.py`` as
+    ``types``); tests/wheel/smoke.sh runs everything from a folder holding such files."""
+    import uavcosim_fmus
+
+    unsafe = []
+    for root in (PKG, Path(uavcosim_fmus.__file__).parent):
+        for f in sorted(root.rglob("*.py")):
+            tree = ast.parse(f.read_text(encoding="utf-8"))
+            for n in ast.walk(tree):
+                if isinstance(n, ast.List) and n.elts and _is_sys_executable(n.elts[0]):
+                    if len(n.elts) < 2 or not _safe_flags(n.elts[1], tree):
+                        unsafe.append(f"{f.relative_to(root.parent)}:{n.lineno}")
+    assert unsafe == []

@@ -10,6 +10,7 @@ import pytest
 from uavcosim import api
 from uavcosim.cli import main
 from uavcosim.errors import InputError
+from uavcosim.fmu_home import default_fmu_dir
 
 BASE = """
 connections = ["s.y -> a.u"]
@@ -72,8 +73,8 @@ def test_a_clipped_time_is_a_recorded_warning(write_scenario, tmp_path):
 def test_only_the_default_folder_of_built_fmus_is_created(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("UAVCOSIM_FMU_DIR", raising=False)
-    api.check_fmu_dir_option(None)  # build/fmus: created by the builder as a first run needs
-    api.check_fmu_dir_option("build/fmus")  # the default, named
+    api.check_fmu_dir_option(None)  # the default (here the checkout's build/fmus): created by the builder as a first run needs
+    api.check_fmu_dir_option(str(default_fmu_dir()))  # the default, named
     with pytest.raises(InputError, match=r"^--fmu-dir buld/fmus: no such folder; expected the folder of the built FMUs"):
         api.check_fmu_dir_option("buld/fmus")
     monkeypatch.setenv("UAVCOSIM_FMU_DIR", str(tmp_path / "nowhere"))

@@ -1,4 +1,6 @@
 """Scenario parsing and structural validation (no FMI)."""
+from pathlib import Path
+
 import pytest
 
 from uavcosim.api import load_scenario
@@ -49,7 +51,8 @@ def test_fmu_dir_env_and_flag(tmp_path, monkeypatch):
     assert sc.components["s"].resolve_fmu() == tmp_path / "env" / "Source.fmu"
     assert sc.components["s"].resolve_fmu(tmp_path / "flag") == tmp_path / "flag" / "Source.fmu"
     monkeypatch.delenv("UAVCOSIM_FMU_DIR")
-    assert str(sc.components["s"].resolve_fmu()) == "build/fmus/Source.fmu"
+    checkout = Path(__file__).resolve().parents[2]  # an editable install: the checkout's build/fmus (uavcosim.fmu_home)
+    assert sc.components["s"].resolve_fmu() == checkout / "build" / "fmus" / "Source.fmu"
 
 
 def test_unknown_key_names_file_key_and_suggestion(tmp_path):

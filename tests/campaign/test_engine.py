@@ -104,11 +104,28 @@ def test_sigkill_part_way_then_resume_runs_each_point_once(write_campaign, crash
     assert len(csv_lines) == 11
 
 
+def _sandboxes_running_the_fmu(proc, library: str) -> int:
+    """How many of the campaign's sandbox processes have the FMU's shared library (file name) loaded:
+    a point in progress. psutil comes with Dask distributed."""
+    import psutil
+
+    running = 0
+    for child in psutil.Process(proc.pid).children(recursive=True):
+        try:
+            running += any(Path(m.path).name == library for m in child.memory_maps())
+        except (psutil.NoSuchProcess, psutil.AccessDenied):
+            pass
+    return running
+
+
 def test_ctrl_c_ends_a_campaign_at_once_though_its_runs_are_long(write_campaign, crashy_scenario, tmp_path):
     """The embedded workers are threads of the campaign process: closing the cluster would wait for
     their running points (here 60 s each), so the points in progress are abandoned (no row:
-    --resume runs them)."""
+    --resume runs them). The signal is sent once both points are running (their sandboxes have
+    the FMU loaded), however long the start took on a loaded machine."""
     import subprocess
+
+    import fmpy
 
     camp = write_campaign(f"""
         name = "long"
@@ -119,11 +136,15 @@ def test_ctrl_c_ends_a_campaign_at_once_though_its_runs_are_long(write_campaign,
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "uavcosim.cli", "campaign", str(camp), "--out", str(out), "--workers", "2",
                              "--quiet"], cwd=REPO, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)  # started, both points running (each takes 60 s)
+    deadline = time.monotonic() + 120
+    while _sandboxes_running_the_fmu(proc, f"crashy{fmpy.sharedLibraryExtension}") < 2:
+        assert proc.poll() is None and time.monotonic() < deadline, "the two points never ran at once"
+        time.sleep(0.1)
     t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and time.monotonic() - t0 < 10, err
+    _, err = proc.communicate(timeout=120)
+    # at once: long before the points' 60 s (a campaign that waited for them would take that, and write their rows)
+    assert proc.returncode == 130 and time.monotonic() - t0 < 30, err
     assert "--resume` runs the rest" in err and "Traceback" not in err, err
     assert not list((out / "journal").glob("*.json"))
 

@@ -2,9 +2,8 @@
 
 An installed uavcosim has no checkout beside it, so the scenarios it ships (the paper's
 experiments, the flight test, the examples, the campaign files) travel inside the package
-(``uavcosim/scenarios/``, mapped from the repository's top-level ``scenarios/`` by
-pyproject.toml) and this command copies them out, as ``mkdocs new`` or ``scrapy startproject``
-do. Afterwards the README's main command runs inside DIR. An existing file is never overwritten
+(:mod:`uavcosim.shipped`) and this command copies them out, as ``mkdocs new`` or ``scrapy
+startproject`` do. Afterwards the README's main command runs inside DIR. An existing file is never overwritten
 unless ``--force``: a user's edited scenario is not lost to a second ``init``.
 """
 from __future__ import annotations
@@ -14,29 +13,7 @@ import shlex
 from pathlib import Path
 
 from .errors import InputError
-
-# The folders of scenarios/ that ship (pyproject.toml's package data names the same ones;
-# tests/orchestrator/test_init.py checks it). scenarios/thirdparty/ does not: its files name C
-# FMUs built from the checkout's thirdparty/ sources, which an installed package does not have.
-SHIPPED = ("paper", "flight", "examples", "external", "campaigns")
-MAIN_JOB = "scenarios/paper/nas_nominal.toml"
-
-
-def shipped_scenarios() -> Path:
-    """The folder of the shipped scenarios: ``uavcosim/scenarios`` in an installed package, the
-    checkout's own ``scenarios/`` in an editable install (its finder maps only top-level packages)."""
-    package = Path(__file__).resolve().parent
-    for folder in (package / "scenarios", package.parent / "scenarios"):
-        if (folder / "paper").is_dir():
-            return folder
-    raise InputError(f"the shipped scenarios are missing: neither {package / 'scenarios'} nor {package.parent / 'scenarios'} "
-                     "holds paper/ (a broken installation: reinstall uavcosim)")
-
-
-def shipped_files() -> dict[str, Path]:
-    """Relative path (``paper/nas_nominal.toml``) -> the shipped file, of every shipped scenario."""
-    root = shipped_scenarios()
-    return {f"{folder}/{f.name}": f for folder in SHIPPED for f in sorted((root / folder).glob("*.toml"))}
+from .shipped import MAIN_JOB, SHIPPED, shipped_files
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

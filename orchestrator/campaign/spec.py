@@ -18,6 +18,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..problems import suggest
+from ..shipped import missing_hint
 
 TOP_KEYS = ("name", "description", "scenarios", "stop_time", "step", "timeout", "keep", "set", "grid", "random", "link", "plots")
 KEEP = ("none", "csv")
@@ -148,7 +149,7 @@ def load_campaign(path: Path | str) -> Campaign:
 
 def _read(path: Path) -> dict:
     if not path.is_file():
-        raise InputError(f"{path}: campaign file does not exist")
+        raise InputError(f"{path}: campaign file does not exist{missing_hint(path)}")
     try:
         with open(path, "rb") as f:
             return tomllib.load(f)

@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import InputError
 from ..model import is_bare_name
+from ..shipped import missing_hint
 
 
 def _mark(prov: dict, value: Any, src: Path, prefix: tuple, srcprov: dict | None) -> None:
@@ -77,7 +78,7 @@ def read_toml(path: Path, _chain: tuple = ()) -> tuple[dict, dict, list[Path]]:
     if not path.is_file():
         if _chain:
             raise InputError(f"{_chain[-1]}: extends: base scenario file '{path}' does not exist")
-        raise InputError(f"{path}: scenario file does not exist")
+        raise InputError(f"{path}: scenario file does not exist{missing_hint(path)}")
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)

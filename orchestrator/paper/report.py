@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..plots import legend_outside
 from ..results import read_results
+from ..shipped import missing_hint
 
 PARAMS = ("I_R", "k_r", "delta")
 AXES = ("p", "q", "r")
@@ -60,7 +61,7 @@ def load_manifest_document(path: Path) -> dict:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
-        raise InputError(f"{path}: report manifest not found") from None
+        raise InputError(f"{path}: report manifest not found{missing_hint(path)}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from uavcosim import cmd_init
+from uavcosim import shipped
 from uavcosim.cli import main
 
 REPO = Path(__file__).resolve().parents[2]
@@ -50,14 +50,14 @@ def test_init_refuses_a_file_where_the_scenarios_folder_goes(tmp_path, capsys):
 
 
 def test_the_wheel_ships_the_folders_init_copies():
-    """pyproject.toml's package data for uavcosim.scenarios names exactly cmd_init.SHIPPED, and
+    """pyproject.toml's package data for uavcosim.scenarios names exactly shipped.SHIPPED, and
     every folder of scenarios/ is either shipped or left out on purpose (a new one is decided)."""
     doc = tomllib.loads((REPO / "pyproject.toml").read_text())
     assert doc["tool"]["setuptools"]["package-dir"]["uavcosim.scenarios"] == "scenarios"
     globs = doc["tool"]["setuptools"]["package-data"]["uavcosim.scenarios"]
-    assert sorted(globs) == sorted(f"{folder}/*.toml" for folder in cmd_init.SHIPPED)
+    assert sorted(globs) == sorted(f"{folder}/*.toml" for folder in shipped.SHIPPED)
     folders = {p.name for p in (REPO / "scenarios").iterdir() if p.is_dir()}
-    assert folders == set(cmd_init.SHIPPED) | NOT_SHIPPED
+    assert folders == set(shipped.SHIPPED) | NOT_SHIPPED
 
 
 def test_version_prints_the_installed_distributions_version(capsys):
@@ -75,3 +75,11 @@ def test_help_speaks_to_users_not_to_the_modules_readers(capsys):
     assert "argparse" not in text and "``" not in text
     assert "uavcosim init demo && cd demo" in text and "uavcosim run scenarios/paper/nas_nominal.toml" in text
     assert "--version" in text and "init" in text
+
+
+def test_a_missing_shipped_scenario_says_how_to_get_them(tmp_path, capsys):
+    assert main(["validate", str(tmp_path / "scenarios" / "flight" / "nas_nominal.toml")]) == 2
+    err = "".join(capsys.readouterr())  # validate lists its findings on stdout
+    assert f"scenario file does not exist (a shipped scenario: `uavcosim init {tmp_path}` writes them into {tmp_path / 'scenarios'}/)" in err
+    assert shipped.missing_hint("scenarios/paper/report.toml") == " (a shipped scenario: `uavcosim init .` writes them into scenarios/)"
+    assert shipped.missing_hint(tmp_path / "scenarios" / "paper" / "mine.toml") == ""  # not one of ours

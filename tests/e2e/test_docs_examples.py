@@ -49,7 +49,7 @@ REPLACED: dict[str, tuple[str | None, str]] = {
     "pip install dist/uavcosim-*.whl":
         (None, "tests/wheel/smoke.sh installs the wheel it built into a fresh venv (the tests themselves run on the editable install)"),
     "apt-get install -y libtbb12":
-        (None, "a system package: .ci/run installs it when missing (the external-engine tests need it)"),
+        (None, "a system package: the README's test command installs it (the external-engine tests need it), and .ci/run runs that command"),
     "pip install .[external]":
         (None, "installed by .ci/run (pip install -e '.[test,external]') before these tests"),
     "uavcosim report --out results/report":

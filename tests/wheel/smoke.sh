@@ -4,7 +4,7 @@
 # checkout, with no environment variable of ours (env -i: PATH and a fresh HOME only), run what a
 # new user runs: --version, --help, init, validate, run (the main job and the NAS flight),
 # campaign, report --setting flight --seeds 1. The main job must print the README's metrics and
-# the flight the same metrics on every Python. Exits non-zero at the first failure.
+# the flight the same metrics on every Python (to 1e-9: same_metrics.py). Exits non-zero at the first failure.
 #
 #   tests/wheel/smoke.sh [PYTHON ...]      # default: python3; .ci/run passes every CPython >= 3.11 it finds
 #
@@ -66,11 +66,10 @@ for py in "${pythons[@]}"; do
     ls "$base/work/$out"/*.png >/dev/null || fail "the main job wrote no plot into '$out'"
     user "$base/work" uavcosim run scenarios/flight/nas_nominal.toml --out results/flight >"$base/flight.log" 2>&1 || { tail -30 "$base/flight.log"; fail "the NAS flight"; }
     grep -q '"status": "complete"' "$base/work/results/flight/metrics.json" || fail "the NAS flight did not complete"
-    # the same flight metrics on every Python (the first one's are the reference)
-    "$base/venv/bin/python" -c 'import json, sys; print(json.dumps(json.load(open(sys.argv[1]))["metrics"], sort_keys=True))' \
-        "$base/work/results/flight/metrics.json" >"$base/flight-metrics.json"
-    first=$(ls "$tmp"/py*/flight-metrics.json | head -n 1)
-    cmp -s "$first" "$base/flight-metrics.json" || fail "the NAS flight's metrics on $pyver differ from those of $(basename "$(dirname "$first")")"
+    # the same flight metrics on every Python, to 1e-9 relative (the first Python's are the reference)
+    reference=${reference:-$base/work/results/flight/metrics.json}
+    "$base/venv/bin/python" -I "$repo/tests/wheel/same_metrics.py" "$reference" "$base/work/results/flight/metrics.json" >"$base/same.log" \
+        || fail "the NAS flight's metrics on $pyver differ from the first Python's:"$'\n'"$(cat "$base/same.log")"
 
     fmus=$(ls -d "$base"/home/.cache/uavcosim/fmus/*/ 2>/dev/null)
     [ "$(echo "$fmus" | wc -l)" = 1 ] && [ -f "${fmus}MotorMixer.fmu" ] || fail "the FMUs are not in one folder of the user cache: ${fmus:-none}"

@@ -45,3 +45,17 @@ def test_the_readme_states_the_supported_pythons_the_metadata_declares():
 def test_the_metadata_names_the_license_file():
     assert PROJECT["license"] == "MIT" and PROJECT["license-files"] == ["LICENSE"]
     assert (REPO / "LICENSE").read_text().startswith("MIT License")
+
+
+def test_the_smoke_tests_metrics_comparison_forgives_last_bits_only():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("same_metrics", Path(__file__).with_name("same_metrics.py"))
+    same = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(same)
+    a = {"rate_error": {"p": {"rms": 0.0006296506335666954, "windows": [{"max": 1.0}]}}, "status": "complete"}
+    assert same.differences(a, {"rate_error": {"p": {"rms": 0.0006296506335666956, "windows": [{"max": 1.0}]}}, "status": "complete"}) == []
+    assert same.differences(a, {"rate_error": {"p": {"rms": 0.00062966, "windows": [{"max": 1.0}]}}, "status": "complete"}) \
+        == ["rate_error.p.rms: 0.0006296506335666954 != 0.00062966"]
+    assert same.differences(a, {"rate_error": {"p": {"rms": 0.0006296506335666954}}, "status": "crashed"}) \
+        == ["rate_error.p.windows[0].max: only in one", "status: 'complete' != 'crashed'"]

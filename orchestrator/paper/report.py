@@ -23,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from ..plots import legend_outside
 from ..results import read_results
+from ..shipped import missing_hint
 
 PARAMS = ("I_R", "k_r", "delta")
 AXES = ("p", "q", "r")
@@ -60,7 +61,7 @@ def load_manifest_document(path: Path) -> dict:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
-        raise InputError(f"{path}: report manifest not found") from None
+        raise InputError(f"{path}: report manifest not found{missing_hint(path)}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
 
@@ -100,7 +101,7 @@ def run_all(exps: list[Experiment], runs_dir: Path, *, step: float | None, manif
 
     def one(exp: Experiment) -> ExperimentRun:
         out = runs_dir / exp.name
-        cmd = [sys.executable, "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
+        cmd = [sys.executable, "-P", "-m", "uavcosim.cli", "run", str(exp.scenario), "--out", str(out), "--quiet"]
         if step is not None and manifest["settings"][exp.setting].get("step_option"):
             cmd += ["--step", repr(step)]
         t0 = time.perf_counter()

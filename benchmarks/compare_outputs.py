@@ -30,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 WALL_KEYS = ("wall_time_s", "realtime_factor", "loop_time_s", "realtime_factor_loop")
 ASKED_KEYS = ("command",)  # how the run was asked: names each side's --out (and --fmu-dir), not a result
-NOT_SCENARIOS = ("report.toml",)  # the report's manifest
+NOT_SCENARIOS = ("report.toml", "report_faults.toml")  # the reports' manifests
 
 
 def main(argv=None) -> int:

@@ -13,7 +13,7 @@ from .errors import InputError
 # The folders of scenarios/ that ship (pyproject.toml's package data names the same ones;
 # tests/orchestrator/test_init.py checks it). scenarios/thirdparty/ does not: its files name C
 # FMUs built from the checkout's thirdparty/ sources, which an installed package does not have.
-SHIPPED = ("paper", "flight", "examples", "external", "campaigns")
+SHIPPED = ("paper", "flight", "flight/options", "examples", "external", "campaigns")  # flight/options: fragments the flight files extend
 MAIN_JOB = "scenarios/paper/nas_nominal.toml"
 
 

@@ -18,7 +18,7 @@ from _e2e import ROOT, uavcosim
 from uavcosim_fmus.core import params
 
 FLIGHT = ROOT / "scenarios" / "flight"
-FILES = sorted(p.name for p in FLIGHT.glob("*.toml") if p.name not in ("base.toml", "report.toml"))
+FILES = sorted(p.name for p in FLIGHT.glob("*.toml") if p.name != "base.toml" and not p.name.startswith("report"))
 
 
 def _base() -> dict:

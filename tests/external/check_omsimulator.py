@@ -122,7 +122,7 @@ def check_flight_scenarios(exe: Path, fmu_dir: str | None, tmp: Path) -> bool:
     ok = True
     print(f"\n{'flight scenario':<22} {'compared':>9} {'max |x| diff':>13} {'max |y| diff':>13} {'max |z| diff':>13}")
     for path in sorted((REPO / "scenarios" / "flight").glob("*.toml")):
-        if path.stem in ("base", "report"):
+        if path.stem == "base" or path.stem.startswith("report"):
             continue
         ssp = tmp / f"flight_{path.stem}.ssp"
         rep = export_ssp(path, ssp, fmu_dir=fmu_dir)

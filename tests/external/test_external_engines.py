@@ -232,8 +232,9 @@ def test_the_flight_timing_system_is_stepped_to_its_end_by_ours_and_the_engine(t
 
 
 FLIGHT = SCENARIOS / "external" / "flight_nas_nominal_jacobi.toml"
-#: every flight scenario (base.toml is their common part, report.toml the flight report's manifest)
-FLIGHT_SCENARIOS = sorted(p.name for p in (SCENARIOS / "flight").glob("*.toml") if p.stem not in ("base", "report"))
+#: every flight scenario (base.toml is their common part, report*.toml the reports' manifests)
+FLIGHT_SCENARIOS = sorted(p.name for p in (SCENARIOS / "flight").glob("*.toml")
+                          if p.stem != "base" and not p.stem.startswith("report"))
 POSITION = ["plant.x", "plant.y", "plant.z"]
 FLIGHT_TOLERANCE = 1e-6  # m, at every whole second (issue 24); measured <= 3e-13
 
@@ -269,8 +270,9 @@ def test_the_flight_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, engine):
 def test_each_flight_scenario_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, engine, scenario):
     """Each flight scenario's export, in the engine as in our Jacobi run of it, up to the last whole
     second before ours ended: on the flight's steps (and the Gauss-Seidel gains) the Jacobi loop
-    overshoots and the crash monitor ends our run between 3.9 s and 22.5 s (export-ssp warns that
-    the engines do not all stop there). In Ecos only up to the flight's x step at 10 s: its
+    overshoots and the crash monitor ends our run between 2.47 s (the 5 ms gain set's flights, at
+    the gazebo's ceiling) and 22.5 s (export-ssp warns that the engines do not all stop there), so
+    at least two whole seconds are compared. In Ecos only up to the flight's x step at 10 s: its
     accumulated time (10.000000000000163 after 2000 steps) moves the reference one step early,
     which export-ssp says (the 4 s moves of flight_nas_nominal_jacobi.toml have no such step)."""
     need(engine)
@@ -284,7 +286,7 @@ def test_each_flight_scenario_runs_to_our_jacobi_trajectory(tmp_path, fmu_dir, e
     if engine == "ecos" and rep.ecos_mistimed:
         assert any("Ecos and OMSimulator accumulate time" in n for n in rep.notes)
         seconds = min(seconds, int(np.floor(rep.ecos_mistimed[0])))
-    assert seconds >= 3, f"our Jacobi run of {scenario} ended at {ours['time'][-1]} s"
+    assert seconds >= 2, f"our Jacobi run of {scenario} ended at {ours['time'][-1]} s"
     theirs = RUNNERS[engine](ssp, float(seconds), STEP, POSITION)
     diffs = _per_second(theirs, ours, seconds)
     assert max(diffs.values()) <= FLIGHT_TOLERANCE, f"{engine} vs ours, {scenario}: max |diff| at whole seconds {diffs}"

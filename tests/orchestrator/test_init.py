@@ -56,7 +56,7 @@ def test_the_wheel_ships_the_folders_init_copies():
     assert doc["tool"]["setuptools"]["package-dir"]["uavcosim.scenarios"] == "scenarios"
     globs = doc["tool"]["setuptools"]["package-data"]["uavcosim.scenarios"]
     assert sorted(globs) == sorted(f"{folder}/*.toml" for folder in shipped.SHIPPED)
-    folders = {p.name for p in (REPO / "scenarios").iterdir() if p.is_dir()}
+    folders = {str(p.parent.relative_to(REPO / "scenarios")) for p in (REPO / "scenarios").rglob("*.toml")}
     assert folders == set(shipped.SHIPPED) | NOT_SHIPPED
 
 

@@ -120,6 +120,13 @@ BUILD_TOOLS = ("build.py", "bundle.py", "native.py", "fmu_docs.py", "loader/uavc
 
 
 def _pythonfmu_version() -> str:
+    """pythonfmu's own ``__version__`` (the bundle imports pythonfmu anyway; importlib.metadata
+    costs each run's build check ~40 ms), its distribution's version where it has none."""
+    import pythonfmu
+
+    found = getattr(pythonfmu, "__version__", None)
+    if isinstance(found, str) and found:
+        return found
     from importlib.metadata import version
 
     return version("pythonfmu")

@@ -76,11 +76,27 @@ def _module_file(parts: tuple[str, ...]) -> Optional[Path]:
     return None
 
 
+def _statements(tree: ast.AST):
+    """Every statement of a module, at any depth (function, class, if, try, with, match bodies):
+    an import is always a statement, so expressions need not be walked (ast.walk visits them all,
+    about half of every run's build check)."""
+    todo = [tree]
+    while todo:
+        node = todo.pop()
+        for value in node.__dict__.values():
+            if isinstance(value, list):
+                for item in value:
+                    if isinstance(item, (ast.stmt, ast.excepthandler, ast.match_case)):
+                        if isinstance(item, ast.stmt):
+                            yield item
+                        todo.append(item)
+
+
 def _imported(tree: ast.AST, package: tuple[str, ...]) -> set[tuple[str, ...]]:
     """uavcosim_fmus modules (as parts below the package) a module imports; ``package`` is the
     importing module's package, for relative imports."""
     found = set()
-    for node in ast.walk(tree):
+    for node in _statements(tree):
         names: list[tuple[str, ...]] = []
         if isinstance(node, ast.Import):
             names = [tuple(a.name.split(".")) for a in node.names]
